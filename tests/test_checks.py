@@ -65,7 +65,8 @@ def test_book_gains_pass_flex_and_gust_bounds(nominal_lin, tmp_path):
     wn, z = 40.0, 0.3
     f = wn**2 / ((1j * w) ** 2 + 2 * z * wn * 1j * w + wn**2)
     expected = np.min(-20 * np.log10(t * np.abs(f - 1)))
-    assert flex.worst_margin_db == pytest.approx(expected, abs=1e-6)
+    assert flex.measured == pytest.approx(expected, abs=1e-6)
+    assert flex.unit == "dB" and flex.required == 0.0 and flex.margin == flex.measured
 
 
 def test_too_large_uncertainty_fails_with_its_frequency(nominal_lin):
@@ -75,8 +76,8 @@ def test_too_large_uncertainty_fails_with_its_frequency(nominal_lin):
     pc = check_design(design, nominal_lin, bounds)
     verdict = next(v for v in pc.verdicts if v.name.startswith("multiplicative_bound"))
     assert not verdict.passed and not pc.passed
-    assert verdict.worst_margin_db < 0
-    assert verdict.violating_ranges_rps[0][0] == pytest.approx(0.01)
+    assert verdict.measured < 0 and verdict.margin < 0 and verdict.severity == "fail"
+    assert verdict.details["violating_ranges_rps"][0][0] == pytest.approx(0.01)
 
 
 def test_reduced_model_bound_on_square_lateral_loop(nominal_lin):
@@ -87,5 +88,5 @@ def test_reduced_model_bound_on_square_lateral_loop(nominal_lin):
     red = next(v for v in pc.verdicts if v.name.startswith("reduced_model"))
     # The partial-fraction reduction keeps the dc gain: m(0) = 0, so the bound cannot be
     # violated at the lowest frequency of the grid.
-    assert all(lo > 0.01 for lo, _ in red.violating_ranges_rps)
+    assert all(lo > 0.01 for lo, _ in red.details["violating_ranges_rps"])
     assert g[0].shape[0] == 6  # four lateral airframe states and two actuators

@@ -99,13 +99,27 @@ def test_pitch_rate_design_step_and_controller(lin):
 
 def test_lateral_ltr_nominal(lin):
     d = recipes.design_recipe("lateral_ltr", lin)
-    assert d.method == "lqg-ltr-output" and d.stable
+    assert d.method == "lqg-ltr-input" and d.stable
     sweep = d.choice["sweep"]
-    errs = np.array(sweep["errors"])
+    assert sweep["side"] == "input"
+    rhos, errs = np.array(sweep["parameters"]), np.array(sweep["errors"])
+    assert np.all(np.diff(rhos) < 0)
+    # Recovery: the loop at the actuators approaches the LQR loop as rho falls.
     assert np.all(np.diff(errs) < 0)
-    assert errs[sweep["chosen"]] <= d.parameters["max_error"]
-    if sweep["chosen"] > 0:
-        assert errs[sweep["chosen"] - 1] > d.parameters["max_error"]
+    chosen = sweep["chosen"]
+    assert sweep["points"][chosen]["meets_bounds"]
+    assert errs[chosen] <= d.parameters["max_error"]
+    # The largest acceptable rho is taken; the first (rho = 1) recovers poorly and is rejected.
+    assert chosen > 0
+    assert not any(pt["meets_bounds"] for pt in sweep["points"][:chosen])
+    assert "margins met" in sweep["points"][chosen]["reason"]
+    # K is the LQR gain (input recovery keeps it): with R = diag(r) the return difference
+    # at the plant input obeys (I + KΦB)ᴴ R (I + KΦB) >= R (Kalman's inequality).
+    p, k, r = d.plant, d.gains["K"], d.parameters["R"]
+    for w in (0.1, 1.0, 3.0, 10.0, 100.0):
+        rd = np.eye(2) + k @ np.linalg.solve(1j * w * np.eye(p.A.shape[0]) - p.A, p.B)
+        assert np.linalg.eigvalsh(rd.conj().T @ r @ rd - r).min() > -1e-9 * np.abs(r).max()
+    assert np.allclose(p.P, np.eye(2))  # no precompensator: u are the actuator commands
     cl = d.closed_loop
     # Bank-angle step: phi follows with zero steady-state error, beta goes to zero
     # (integrators in both channels); dc gain of the closed loop from the phi reference.
@@ -120,6 +134,85 @@ def test_lateral_ltr_nominal(lin):
     acl = _physical_loop(lin, ctrl, ["beta", "phi", "p", "r"], ["aileron", "rudder"])
     assert match_eigenvalues(np.linalg.eigvals(acl), d.poles) < 1e-6
     json.dumps(d.to_dict())
+
+
+def _stable(a) -> bool:
+    return bool(np.max(np.linalg.eigvals(np.asarray(a, float)).real) < 0)
+
+
+@pytest.mark.parametrize("vt_fps", [400.0, 600.0])
+def test_lateral_ltr_meets_margins_at_input_and_output(f16, vt_fps):
+    """MIL-F-9490D margins of the turn coordinator on the physical loop (actuator commands to
+    measured phi, beta), checked with python-control independently of the recipe's own sweep
+    test: each loop broken alone (others closed) at the plant input and at the output has gain
+    margins >= 6 dB up and down and a phase margin >= 45 deg; the loop-independent disk margin
+    (``control.disk_margins``, diagonal complex perturbation) is >= 0.667 at both points."""
+    import control
+
+    from flightval.analysis.margins import broken_loop
+    from flightval.checks import design_loop
+
+    lin = f16.linearize(f16.trim(FlightCondition(vt_fps=vt_fps, alt_ft=0.0, xcg=0.35)))
+    d = recipes.design_recipe("lateral_ltr", lin)
+    g, k = design_loop(d)
+    gs, ks = control.ss(*g), control.ss(*k)
+    w = np.logspace(-3, 3, 2000)
+    for at, loop in (("input", ks * gs), ("output", gs * ks)):
+        assert _stable(control.feedback(loop, np.eye(2)).A)
+        alpha, _, _ = control.disk_margins(loop, w)
+        assert alpha >= 0.667, (at, alpha)
+        recorded = d.choice["margins"][at]
+        assert recorded["disk_alpha"] == pytest.approx(alpha, rel=0.02)
+        for i in range(2):
+            li = broken_loop(loop, i)
+            gm, pm, *_ = control.stability_margins(control.frd(li, w), returnall=True)
+            gm, pm = np.atleast_1d(gm), np.atleast_1d(pm)
+            assert np.all((gm >= 10 ** (6 / 20)) | (gm <= 10 ** (-6 / 20))), (at, i, gm)
+            assert pm.size and np.min(np.abs(pm)) >= 45.0, (at, i, pm)
+            assert recorded["channels"][i]["phase_margin_deg"] == pytest.approx(
+                np.min(np.abs(pm)), abs=0.5
+            )
+            # every real gain factor in [1/2, 2] in this loop alone keeps the loop stable
+            for factor in np.geomspace(0.5, 2.0, 9):
+                e = np.eye(2)
+                e[i, i] = factor
+                gain = control.ss([], [], [], e)
+                kk = gain * ks if at == "input" else ks * gain
+                assert _stable(control.feedback(gs, kk).A), (at, i, factor)
+
+
+@pytest.mark.parametrize("vt_fps", [400.0, 600.0])
+def test_lateral_ltr_flying_qualities(f16, vt_fps):
+    """MIL-F-8785C Class IV Cat A Level 1 lateral modes of the airframe closed by the turn
+    coordinator: Dutch roll ζd >= 0.19, ζd ωd >= 0.35 rad/s, ωd >= 1 rad/s; roll mode τR <= 1 s
+    and a bank step reaching 63 % within 1 s; no spiral divergence (a 20 deg bank
+    disturbance decays instead of doubling within 12 s)."""
+    from flightval.checks import design_loop
+    from flightval.design.controller import closed_loop_a
+    from flightval.requirements.aircraft_loop import augmented_aircraft
+    from flightval.requirements.flying_qualities import identify_flying_modes
+
+    lin = f16.linearize(f16.trim(FlightCondition(vt_fps=vt_fps, alt_ft=0.0, xcg=0.35)))
+    d = recipes.design_recipe("lateral_ltr", lin)
+    ac = augmented_aircraft(lin, d.controller)
+    modes = identify_flying_modes(ac.A, ac.states)
+    dr, roll = modes.dutch_roll, modes.roll
+    assert dr.found and dr.oscillatory
+    assert dr.wn_rps >= 1.0 and dr.zeta >= 0.19 and dr.zeta * dr.wn_rps >= 0.35
+    assert roll.found and 0.0 < roll.tau_s <= 1.0
+    # Spiral: the lateral airframe with actuators closed by the controller (references zero).
+    g, _ = design_loop(d)
+    acl = closed_loop_a(dict(zip("ABCD", g, strict=True)), d.controller.to_dict())
+    assert _stable(acl)
+    iphi = d.plant.phys_states.index("phi")
+    phi_12s = scipy.linalg.expm(12.0 * acl)[iphi, iphi] * np.radians(20.0)
+    assert abs(phi_12s) < 0.01 * np.radians(20.0)
+    cl = d.closed_loop
+    t = np.linspace(0.0, 5.0, 2001)
+    ip = d.plant.state_index("phi")
+    c_phi = np.eye(cl.A.shape[0])[[ip]]
+    _, y, _ = scipy.signal.lsim((cl.A, cl.B[:, [0]], c_phi, [[0.0]]), np.ones_like(t), t)
+    assert cl.inputs[0] == "phi" and t[np.argmax(y >= 0.632)] <= 1.0
 
 
 def test_aoa_estimator_nominal(lin):

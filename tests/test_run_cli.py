@@ -47,7 +47,8 @@ def assert_report_folder(result: dict) -> None:
     report = Path(result["report"])
     assert report.exists() and report.stat().st_size > 20_000  # figures are embedded
     html = report.read_text()
-    assert "data:image/png;base64," in html and "Robustness checks" in html
+    assert "data:image/png;base64," in html and "Requirements not met" in html
+    assert "Envelope map" in html and "Requirement verdicts" in html
 
 
 def assert_logs_readable(result: dict, expected: int) -> None:

@@ -7,7 +7,7 @@ loop gains are L_out = -G K at the plant output and L_in = -K G at the plant inp
 "Multivariable frequency analysis"). A bound on T uses the output loop when G is square and the
 input loop otherwise (a single-input loop is always square at the input).
 
-Bounds (each a :class:`flightval.analysis.verdict.Verdict`):
+Bounds (each a :class:`flightval.analysis.verdict.BoundCheck`):
 
 * neglected flexible mode F(s) = ωn²/(s² + 2ζωn s + ωn²), m = |F - 1|: σ_max(T) < 1/m;
 * a user-given multiplicative bound m(s) (e.g. (s+2)/20): σ_max(T) < 1/|m(jω)|;
@@ -17,14 +17,21 @@ Bounds (each a :class:`flightval.analysis.verdict.Verdict`):
   exact check: the controller closed around JSBSim's linear plant must be stable;
 * reduced-order model: the physical plant reduced by partial fractions to the modes slower
   than a given frequency, m(ω) = σ_max((G - G_r) G_r^-1): σ_max(T) < 1/m (square plants);
-* closed-loop stability and the disk margin at the plant input.
+* closed-loop stability;
+* stability margins (``flightval.requirements.margins``): MIL-F-9490D loop-at-a-time gain and
+  phase margins broken at each actuator command and each measured output, and multiloop disk
+  margins at the plant input and output, on the design's plant and, where it trimmed, on
+  JSBSim's plant rebuilt by name.
+
+Every result is a :class:`flightval.requirements.verdict.RequirementVerdict` whose severity
+comes from the scenario's ``[requirements]`` policy (``flightval.requirements.policy``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,15 +44,16 @@ from flightval.analysis.bounds import (
     robust_stability_bound,
 )
 from flightval.analysis.loops import loop_quantities
-from flightval.analysis.margins import disk_margin
 from flightval.analysis.uncertainty import flexible_mode, from_function, multiplicative_from_models
-from flightval.analysis.verdict import Verdict
+from flightval.analysis.verdict import BoundCheck
 from flightval.conventions import LONGITUDINAL_STATES
 from flightval.design.controller import closed_loop_a, controller_feedback
 from flightval.design.plant import physical_plant, plant_template
 from flightval.design.result import Design
 from flightval.errors import InputError
 from flightval.linearize import Linearization
+from flightval.requirements.policy import RequirementSettings, apply_policy
+from flightval.requirements.verdict import RequirementVerdict, judge
 
 __all__ = ["PointChecks", "bound_settings", "check_design", "design_loop", "physical_plant_at"]
 
@@ -61,26 +69,29 @@ class PointChecks:
     point : label of the envelope point
     design : recipe name
     loop_at : where the T bounds were checked ('input' or 'output')
-    verdicts : every check, in the order run
+    verdicts : every requirement judged, in the order run (severity set by the scenario policy)
     figures : σ-plots written (PNG)
-    advisory : names of verdicts reported alongside that do not decide ``passed`` (the
-        model-form checks, unless the scenario requires them)
     """
 
     point: str
     design: str
     loop_at: str
-    verdicts: tuple[Verdict, ...]
+    verdicts: tuple[RequirementVerdict, ...]
     figures: tuple[Path, ...] = ()
-    advisory: tuple[str, ...] = ()
 
     @property
     def passed(self) -> bool:
         return not self.failed
 
     @property
-    def failed(self) -> tuple[Verdict, ...]:
-        return tuple(v for v in self.verdicts if not v.passed and v.name not in self.advisory)
+    def failed(self) -> tuple[RequirementVerdict, ...]:
+        """Verdicts that fail the run."""
+        return tuple(v for v in self.verdicts if v.fails_run)
+
+    @property
+    def warned(self) -> tuple[RequirementVerdict, ...]:
+        """Verdicts not met that only warn."""
+        return tuple(v for v in self.verdicts if not v.passed and v.severity == "warn")
 
     def to_dict(self) -> dict:
         return {
@@ -89,9 +100,34 @@ class PointChecks:
             "loop_at": self.loop_at,
             "passed": self.passed,
             "verdicts": [v.to_dict() for v in self.verdicts],
-            "advisory": list(self.advisory),
             "figures": [str(f) for f in self.figures],
         }
+
+
+def bound_verdict(check: BoundCheck, source: str) -> RequirementVerdict:
+    """A frequency-domain bound check as a requirement verdict: the worst margin [dB] over the
+    grid must be at least 0 dB (the quantity stays on the allowed side of the bound)."""
+    where = (
+        f" (worst at {check.worst_omega_rps:.3g} rad/s)"
+        if math.isfinite(check.worst_omega_rps)
+        else ""
+    )
+    v = judge(
+        check.name,
+        check.worst_margin_db,
+        0.0,
+        ">=",
+        "dB",
+        f"{check.compared} at every frequency checked: worst margin >= 0 dB{where}",
+        source,
+        details={
+            "worst_omega_rps": check.worst_omega_rps,
+            "violating_ranges_rps": [list(r) for r in check.violating_ranges_rps],
+            **check.details,
+        },
+    )
+    # The bound check decides on its own grid (e.g. bands that do not apply pass).
+    return replace(v, passed=bool(check.passed)) if v.passed != check.passed else v
 
 
 def design_loop(design: Design) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
@@ -120,20 +156,25 @@ def physical_plant_at(design: Design, lin: Linearization) -> tuple[np.ndarray, .
     return tuple(np.asarray(plant[k], float) for k in "ABCD")
 
 
-def _stability_verdict(name: str, g: tuple[np.ndarray, ...], design: Design, what: str) -> Verdict:
-    """Closed-loop stability of the design's controller around the plant g = (A, B, C, D)."""
+def _stability_verdict(
+    name: str, g: tuple[np.ndarray, ...], design: Design, what: str
+) -> RequirementVerdict:
+    """Closed-loop stability of the design's controller around the plant g = (A, B, C, D):
+    every closed-loop eigenvalue strictly in the left half plane."""
     plant = dict(zip("ABCD", g, strict=True))
     eig = np.linalg.eigvals(closed_loop_a(plant, design.controller.to_dict()))
     worst = float(np.max(eig.real))
-    return Verdict(
-        name=name,
-        passed=worst < 0.0,
-        worst_margin_db=math.nan,
-        worst_omega_rps=math.nan,
-        violating_ranges_rps=(),
-        compared=f"max Re(eig) of the closed loop {what} < 0",
-        details={"max_real_1ps": worst, "n_unstable": int(np.sum(eig.real >= 0))},
+    v = judge(
+        name,
+        worst,
+        0.0,
+        "<=",
+        "1/s",
+        f"closed loop {what}: max Re(eigenvalue) < 0",
+        "Lyapunov stability of the linear closed loop",
+        details={"n_unstable": int(np.sum(eig.real >= 0))},
     )
+    return replace(v, passed=worst < 0.0)
 
 
 def bound_settings(bounds: Mapping[str, Any]) -> dict[str, Any]:
@@ -166,8 +207,9 @@ def check_design(
     omega_rps: np.ndarray | None = None,
     jsbsim_lin: Linearization | None = None,
     plot_dir: Path | None = None,
+    requirements: Mapping[str, Any] | RequirementSettings | None = None,
 ) -> PointChecks:
-    """Check a design against the bounds of a scenario's ``[bounds]`` table.
+    """Check a design against the scenario's ``[bounds]`` and ``[requirements]``.
 
     Parameters
     ----------
@@ -180,8 +222,15 @@ def check_design(
     omega_rps : frequency grid [rad/s]
     jsbsim_lin : JSBSim's linearisation at the same point (model-form check), if it trimmed
     plot_dir : where to write the σ-plot of T and L with the bounds (None: no plot)
+    requirements : the scenario's ``[requirements]`` table or settings (default: the standards'
+        defaults, MIL-F-9490D margins)
     """
     bounds = bound_settings(bounds)
+    settings = (
+        requirements
+        if isinstance(requirements, RequirementSettings)
+        else RequirementSettings.from_tables(requirements, bounds)
+    )
     omega = DEFAULT_OMEGA_RPS if omega_rps is None else np.asarray(omega_rps, float)
     g, k = design_loop(design)
     p_out, m_in = g[2].shape[0], g[1].shape[1]
@@ -237,49 +286,38 @@ def check_design(
     gust_output = str(bounds.get("gust_output", "q"))
     if bounds.get("gust_sigma_fps", 0.0) > 0 and gust_output in design.plant.raw_outputs:
         l_bounds.append(_gust_bound(lin, design, bounds))
-    if jsbsim_lin is not None and bounds.get("model_form", False):
-        g_j = physical_plant_at(design, jsbsim_lin)
-        verdicts.append(_stability_verdict("model_form_exact", g_j, design, "on JSBSim's plant"))
-        if p_out == m_in:
-            m_mf = multiplicative_from_models(g, g_j, omega)
-            t_bounds.append(_t_bound("model_form", omega, m_mf, "JSBSim vs CasADi linearisation"))
-    verdicts += [check_bound(b, lq) for b in t_bounds + l_bounds]
+    g_j = physical_plant_at(design, jsbsim_lin) if jsbsim_lin is not None else None
+    if g_j is not None and bounds.get("model_form", False) and p_out == m_in:
+        m_mf = multiplicative_from_models(g, g_j, omega)
+        t_bounds.append(_t_bound("model_form", omega, m_mf, "JSBSim vs CasADi linearisation"))
+    bound_source = "scenario [bounds]"
+    verdicts += [bound_verdict(check_bound(b, lq), bound_source) for b in t_bounds + l_bounds]
     if reduced is not None and p_out != m_in:
         verdicts.append(
-            Verdict(
+            judge(
                 "reduced_model",
-                False,
                 math.nan,
-                math.nan,
-                (),
+                0.0,
+                ">=",
+                "dB",
                 f"reduced-model bound needs a square plant; this one is {p_out}x{m_in}",
-                {"reduced": reduced.to_dict()},
+                "scenario [bounds].reduced_model_keep_below_rps",
+                note="not measurable on a non-square plant",
+                details={"reduced": reduced.to_dict()},
             )
         )
-    try:
-        dm = disk_margin(g, k, at="input")
-        verdicts.append(
-            Verdict(
-                name="disk_margin_input",
-                passed=bool(dm.closed_loop_stable and dm.alpha > 0),
-                worst_margin_db=dm.gain_margin_db[1] if dm.closed_loop_stable else -math.inf,
-                worst_omega_rps=dm.omega_rps,
-                violating_ranges_rps=(),
-                compared="MIMO disk margin at the plant input (gain margin upper, dB)",
-                details=dm.to_dict(),
-            )
-        )
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        verdicts.append(
-            Verdict(
-                "disk_margin_input",
-                False,
-                math.nan,
-                math.nan,
-                (),
-                f"disk margin could not be computed: {exc}",
-            )
-        )
+    verdicts += stability_margin_verdicts(design, g, k, settings)
+    if g_j is not None:
+        stab_j = _stability_verdict("closed_loop_stability", g_j, design, "on JSBSim's plant")
+        verdicts.append(stab_j.at(model="jsbsim"))
+        if stab_j.passed:
+            verdicts += [
+                v.at(model="jsbsim") for v in stability_margin_verdicts(design, g_j, k, settings)
+            ]
+    verdicts = [
+        apply_policy(v.at(point=point, design=design.name, model=v.model or "casadi"), settings)
+        for v in verdicts
+    ]
     figures: list[Path] = []
     if plot_dir is not None:
         from flightval.analysis.plots import plot_sensitivities, plot_sigma
@@ -305,12 +343,35 @@ def check_design(
                 title=f"{design.name} at {point}: loop gain at the plant {at}",
             )
         )
-    advisory = (
-        ()
-        if bounds.get("model_form_required", False)
-        else tuple(v.name for v in verdicts if v.name.startswith("model_form"))
+    return PointChecks(point, design.name, at, tuple(verdicts), tuple(figures))
+
+
+def stability_margin_verdicts(
+    design: Design,
+    g: tuple[np.ndarray, ...],
+    k: tuple[np.ndarray, ...],
+    settings: RequirementSettings,
+) -> list[RequirementVerdict]:
+    """MIL-F-9490D loop-at-a-time margins at each actuator command and measured output, and the
+    disk margins at the plant input and output, of the loop G (plant) with K (u = -K y)."""
+    from flightval.requirements.margins import (
+        disk_margin_verdicts,
+        margin_requirements,
+        margin_verdicts,
     )
-    return PointChecks(point, design.name, at, tuple(verdicts), tuple(figures), advisory)
+
+    inputs, outputs = list(design.plant.commands), list(design.plant.raw_outputs)
+    req = margin_requirements(
+        gain_db=settings.gain_margin_db,
+        phase_deg=settings.phase_margin_deg,
+        bands=settings.margin_bands,
+        structural_mode_hz=settings.structural_mode_hz,
+    )
+    out = list(margin_verdicts(g, k, inputs, outputs, req))
+    out += disk_margin_verdicts(
+        g, k, alpha_required=settings.disk_margin_alpha, judged=settings.disk_margin_judged
+    )
+    return out
 
 
 def _loop_system(g, k, at: str):

@@ -24,7 +24,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,8 @@ from flightval.design.controller import combine_controllers
 from flightval.errors import CheckFailed, InputError
 from flightval.linearize import Linearization
 from flightval.report import Report, ReportSection, ReportTable, text_table
+from flightval.requirements.policy import RequirementSettings, apply_policy
+from flightval.requirements.verdict import RequirementVerdict
 from flightval.scenario import Scenario
 from flightval.serialize import to_jsonable
 from flightval.trim import FlightCondition, TrimResult
@@ -85,9 +87,18 @@ class SimRun:
     linear_rms: dict | None
     estimator: dict | None
     wall_time_s: float
+    command_response: dict | None = None
+    gust_response: tuple[RequirementVerdict, ...] = ()
+
+    @property
+    def verdicts(self) -> tuple[RequirementVerdict, ...]:
+        """Requirement verdicts of this run: its point's calm-air command response (judged
+        once per point and model, listed under the first seed) and its gust response."""
+        calm = tuple(self.command_response["verdicts"]) if self.command_response else ()
+        return calm + self.gust_response
 
     def to_dict(self) -> dict:
-        return dict(self.__dict__)
+        return to_jsonable(dict(self.__dict__))
 
 
 @dataclass(frozen=True)
@@ -108,12 +119,27 @@ class RunResult:
     results_path: Path
     timings_s: dict[str, float] = field(default_factory=dict)
     model_differences: tuple[dict, ...] = ()
+    flying_qualities: tuple[dict, ...] = ()
+    verdicts: tuple[RequirementVerdict, ...] = ()
+
+    @property
+    def failed_requirements(self) -> tuple[RequirementVerdict, ...]:
+        return tuple(v for v in self.verdicts if v.fails_run)
+
+    @property
+    def warned_requirements(self) -> tuple[RequirementVerdict, ...]:
+        return tuple(v for v in self.verdicts if not v.passed and v.severity == "warn")
 
     def to_dict(self) -> dict:
         return {
             "scenario": self.scenario,
             "passed": self.passed,
             "failures": list(self.failures),
+            "n_verdicts": len(self.verdicts),
+            "failed_requirements": [v.to_dict() for v in self.failed_requirements],
+            "warned_requirements": [v.to_dict() for v in self.warned_requirements],
+            "verdicts": [v.to_dict() for v in self.verdicts],
+            "flying_qualities": to_jsonable(list(self.flying_qualities)),
             "run_dir": str(self.run_dir),
             "report": str(self.report_path) if self.report_path else None,
             "results": str(self.results_path),
@@ -168,6 +194,11 @@ class _Progress:
     def say(self, text: str) -> None:
         if self._progress is not None:
             self._progress.console.print(text)
+
+
+def _settings(sc: Scenario) -> RequirementSettings:
+    """The scenario's ``[requirements]`` as typed settings."""
+    return RequirementSettings.from_tables(sc["requirements"], sc["bounds"])
 
 
 def _point_label(vt_fps: float, alt_ft: float) -> str:
@@ -279,8 +310,9 @@ def _design_all(sc: Scenario, points: list[PointRun], prog: _Progress, failures:
 def _check_all(sc, points, designs, run_dir: Path, prog, failures) -> list[PointChecks]:
     checks = []
     plots = sc["output"]["plots"]
+    settings = _settings(sc)
     loops = {key: d for key, d in designs.items() if d.method != "kalman-estimator"}
-    step = prog.stage("robustness checks", len(loops))
+    step = prog.stage("robustness checks + margins", len(loops))
     for (_, pi), design in loops.items():
         p = points[pi]
         pc = check_design(
@@ -290,37 +322,94 @@ def _check_all(sc, points, designs, run_dir: Path, prog, failures) -> list[Point
             point=p.label,
             jsbsim_lin=p.lins.get("jsbsim"),
             plot_dir=run_dir / "figures" if plots else None,
+            requirements=settings,
         )
         checks.append(pc)
-        failures += [
-            f"check {v.name} of {design.name} at {p.label}: margin {v.worst_margin_db:.3g} dB "
-            f"at {v.worst_omega_rps:.3g} rad/s ({v.compared})"
-            for v in pc.failed
-        ]
+        failures += [v.summary() for v in pc.failed]
         step()
     return checks
 
 
-def _schedules(sc, run_dir: Path, workers: int, prog, failures) -> list[dict]:
+def _flying_qualities(sc: Scenario, points, designs, prog, failures) -> list:
+    """Flying qualities of the augmented aircraft at every designed point, on each model's
+    linearisation: the controllers flown there, closed around that model's airframe
+    (``flightval.requirements.aircraft_loop``), judged against MIL-F-8785C."""
+    from flightval.requirements.aircraft_loop import point_flying_qualities
+
+    settings = _settings(sc)
+    flown = _flown_designs(sc)
+    out = []
+    todo = [
+        (p, m)
+        for p in points
+        if p.trimmed and flown and all((di, p.index) in designs for di in flown)
+        for m in p.lins
+    ]
+    step = prog.stage("flying qualities", len(todo))
+    for p, model_name in todo:
+        ctrl = _sim_controller(sc, designs, p.index)
+        fq = point_flying_qualities(
+            p.lins[model_name], ctrl, settings, point=p.label, model=model_name
+        )
+        fq = fq.with_verdicts(tuple(apply_policy(v, settings) for v in fq.verdicts))
+        failures += [v.summary() for v in fq.verdicts if v.fails_run]
+        out.append(fq)
+        step()
+    return out
+
+
+def _collect_verdicts(checks, fq, sims, schedule_verdicts=()) -> list[RequirementVerdict]:
+    """Every requirement verdict of the run once, in the order of the chain."""
+    seen: set[int] = set()
+    out: list[RequirementVerdict] = []
+    groups = [c.verdicts for c in checks] + [f.verdicts for f in fq]
+    groups += [tuple(schedule_verdicts)] + [s.verdicts for s in sims]
+    for group in groups:
+        for v in group:
+            if id(v) not in seen:
+                seen.add(id(v))
+                out.append(v)
+    return out
+
+
+def _schedules(sc, run_dir: Path, workers: int, prog, failures) -> tuple[list[dict], list]:
+    """The gain-schedule checks, and one verdict per schedule: every neighbour pair's ΔA/ΔB/ΔC
+    bound (first order and exact) met, i.e. the worst pair margin >= 0 dB."""
     if not sc["schedule"]["enabled"]:
-        return []
+        return [], []
+    from flightval.requirements.verdict import judge
     from flightval.schedule.run import run_schedule, scheduled_settings
 
-    out = []
+    out, verdicts = [], []
+    settings = _settings(sc)
     chosen = scheduled_settings(sc)
     step = prog.stage("gain-schedule check", len(chosen))
     for s in chosen:
         res = run_schedule(s, workers=workers, out_dir=run_dir / "schedule" / s.name)
         d = res.to_dict()
         out.append(d)
-        if not d["passed"]:
-            failures.append(
-                f"schedule check of {s.recipe}: {d['n_pairs_failed']} of {d['n_pairs']} "
-                f"neighbour checks failed"
-                + (f"; unresolved: {'; '.join(d['unresolved'])}" if d["unresolved"] else "")
-            )
+        margins = [p["worst_margin_db"] for p in d["pairs"] if p["worst_margin_db"] is not None]
+        unresolved = "; ".join(d["unresolved"])
+        v = judge(
+            f"schedule_pairs_{s.recipe}",
+            min(margins) if margins else math.nan,
+            0.0,
+            ">=",
+            "dB",
+            f"gain schedule of {s.recipe}: every neighbour pair's plant variation (first order "
+            f"and exact) inside the robustness bound of each design, worst margin >= 0 dB "
+            f"({d['n_pairs'] - d['n_pairs_failed']} of {d['n_pairs']} pairs pass)",
+            "Stevens & Lewis, Aircraft Control and Simulation, parameter-variation bound "
+            "(ΔA/ΔB/ΔC between schedule points)",
+            note=f"unresolved: {unresolved}" if unresolved else "",
+            details={"n_pairs": d["n_pairs"], "n_pairs_failed": d["n_pairs_failed"]},
+        )
+        v = apply_policy(replace(v, passed=bool(d["passed"])), settings)
+        verdicts.append(v)
+        if v.fails_run:
+            failures.append(v.summary())
         step()
-    return out
+    return out, verdicts
 
 
 def _commands(sc: Scenario) -> list:
@@ -499,6 +588,67 @@ def _linear_consistency(lin, ctrl, params, cfg, res) -> dict:
     return {"predicted_rms": pred.rms, "measured_rms": measured, "gust_only": True}
 
 
+def _calm_response(sc: Scenario, p, model_name: str, model, flown, cfg, commands, run_dir, meta):
+    """The calm-air command response at a point: the scenario's commands, no gust, no sensor
+    noise; logged beside the gusty runs, replayed for step metrics and judged against the
+    ``[requirements]`` limits of every channel commanded by a step."""
+    from flightval.flightlog import log_file_name, read_log, write_run_log
+    from flightval.replay import analyze_log
+    from flightval.requirements.response import command_response_verdicts
+    from flightval.simulate.config import SensorSpec
+
+    calm_cfg = replace(cfg, sensors=SensorSpec())
+    res = _run_model(model, model_name, p, flown, calm_cfg, commands, None, 0)
+    path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, "calm")
+    write_run_log(path, dt_s=cfg.dt_s, channels=res.channels(), events=res.events, metadata=meta)
+    tracking = analyze_log(read_log(path)).to_dict()["tracking"]
+    steps = [
+        _REFERENCE_FIELDS[c["channel"]]
+        for c in sc["simulation"]["command"]
+        if c["kind"] == "step" and c["amplitude"] != 0.0
+    ]
+    settings = _settings(sc)
+    verdicts = [
+        apply_policy(v.at(point=p.label, model=model_name), settings)
+        for v in command_response_verdicts(tracking, steps, settings)
+    ]
+    first = next((m for m in tracking if m["channel"] in steps), {})
+    return {
+        "log": str(path),
+        "departed": res.departed,
+        **{k: first.get(k) for k in _RESPONSE_KEYS},
+        "channels": {m["channel"]: {k: m.get(k) for k in _RESPONSE_KEYS} for m in tracking},
+        "verdicts": verdicts,
+    }
+
+
+_RESPONSE_KEYS = ("rise_time_s", "overshoot_pct", "settling_time_s", "steady_state_error")
+#: Scenario command channel -> the /reference field (and response field) it is logged as.
+_REFERENCE_FIELDS = {"q": "q_rps", "phi": "phi_rad", "beta": "beta_rad", "nz": "nz_g",
+                     "alpha": "alpha_rad"}  # fmt: skip
+
+
+def _gust_response(res, cfg, p, model_name: str, sc: Scenario) -> list:
+    """Verdicts of a gust-only run: RMS deviations (after the first 2 s) and surface peaks."""
+    from flightval.requirements.response import gust_response_verdicts, surface_peaks
+
+    surfaces = ("elevator", "aileron", "rudder")
+    t_from = min(2.0, cfg.duration_s / 2)
+    rms = {
+        "alpha_rad": res.rms_deviation("alpha", t_from),
+        "q_rps": res.rms_deviation("q", t_from),
+        "nz_g": res.rms_deviation("nz", t_from),
+    }
+    peaks = surface_peaks(res.t_s, {s: res.surfaces_deg[:, k] for k, s in enumerate(surfaces)})
+    limits = dict(zip(surfaces, cfg.actuators.limits_deg, strict=True))
+    rates = dict(zip(surfaces, cfg.actuators.rate_limits_dps, strict=True))
+    settings = _settings(sc)
+    return [
+        apply_policy(v.at(point=p.label, model=model_name), settings)
+        for v in gust_response_verdicts(rms, peaks, limits, rates, settings)
+    ]
+
+
 def _simulate(sc: Scenario, points, designs, checks, run_dir: Path, prog, failures) -> list[SimRun]:
     from flightval.flightlog import log_file_name, read_log, write_run_log
     from flightval.replay import analyze_log
@@ -516,6 +666,7 @@ def _simulate(sc: Scenario, points, designs, checks, run_dir: Path, prog, failur
     step = prog.stage("nonlinear simulation + log", len(jobs))
     models: dict[str, Any] = {}
     flown_at: dict[int, Any] = {}  # point index -> the controller or schedule flown there
+    calm: dict[tuple[int, str], dict] = {}  # (point, model) -> calm-air command response
     for pi, model_name, seed in jobs:
         p = points[pi]
         if not p.trimmed or model_name not in p.lins:
@@ -547,9 +698,13 @@ def _simulate(sc: Scenario, points, designs, checks, run_dir: Path, prog, failur
         )
         if model_name not in models:
             models[model_name] = _sim_model(sc, model_name, cfg)
+        meta = _log_metadata(sc, p, model_name, seed, cfg.dt_s, ctrl, checks)
+        if commands and (pi, model_name) not in calm:
+            calm[(pi, model_name)] = _calm_response(
+                sc, p, model_name, models[model_name], flown, cfg, commands, run_dir, meta
+            )
         res = _run_model(models[model_name], model_name, p, flown, cfg, commands, gust, seed)
         path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, seed)
-        meta = _log_metadata(sc, p, model_name, seed, cfg.dt_s, ctrl, checks)
         origin = sc["output"]["geodetic_origin"]
         write_run_log(
             path,
@@ -561,6 +716,7 @@ def _simulate(sc: Scenario, points, designs, checks, run_dir: Path, prog, failur
         )
         metrics = analyze_log(read_log(path)).to_dict()
         linear = None
+        gust_verdicts: list = []
         if params is not None and not res.departed:
             gust_only = res
             if commands:  # the consistency check is on the gust-only response
@@ -568,6 +724,7 @@ def _simulate(sc: Scenario, points, designs, checks, run_dir: Path, prog, failur
                     models[model_name], model_name, p, flown, cfg, (), gust, seed
                 )
             linear = _linear_consistency(p.lins["casadi"], ctrl, params, cfg, gust_only)
+            gust_verdicts = _gust_response(gust_only, cfg, p, model_name, sc)
         est = _estimator(sc, designs, pi)
         est_result = run_estimator_on(est, res, seed) if est is not None else None
         if res.departed:
@@ -587,9 +744,14 @@ def _simulate(sc: Scenario, points, designs, checks, run_dir: Path, prog, failur
                 linear,
                 est_result,
                 res.wall_time_s,
+                command_response=calm.get((pi, model_name)),
+                gust_response=tuple(gust_verdicts),
             )
         )
         step()
+    for (pi, model_name), cr in calm.items():
+        if cr["departed"]:
+            failures.append(f"calm-air run {model_name} at {points[pi].label}: departed")
     return runs
 
 
@@ -735,7 +897,10 @@ def run_scenario(
             checks = _check_all(sc, points, designs, run_dir, prog, failures)
             timings["checks"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            schedules = _schedules(sc, run_dir, workers, prog, failures)
+            fq = _flying_qualities(sc, points, designs, prog, failures)
+            timings["flying_qualities"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            schedules, schedule_verdicts = _schedules(sc, run_dir, workers, prog, failures)
             timings["schedule"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             sims = _simulate(sc, points, designs, checks, run_dir, prog, failures)
@@ -748,6 +913,13 @@ def run_scenario(
     except BaseException as exc:
         _write_aborted(run_dir, sc, exc, failures)
         raise
+    verdicts = _collect_verdicts(checks, fq, sims, schedule_verdicts)
+    counted = (
+        {id(v) for c in checks for v in c.failed}
+        | {id(v) for f in fq for v in f.verdicts if v.fails_run}
+        | {id(v) for v in schedule_verdicts}
+    )
+    failures += [v.summary() for v in verdicts if v.fails_run and id(v) not in counted]
     differences = model_differences(points, sims)
     recipes = [spec["recipe"] for spec in sc["design"]]
     design_summary: dict[str, dict[str, dict]] = {}
@@ -772,6 +944,8 @@ def run_scenario(
         results_path=results_path,
         timings_s=timings,
         model_differences=tuple(differences),
+        flying_qualities=tuple(f.to_dict() for f in fq),
+        verdicts=tuple(verdicts),
     )
     report_path = None
     if sc["output"]["report"] != "none":
@@ -803,13 +977,112 @@ def _design_summary(d) -> dict:
         "stable": d.stable,
         "gains": {k: float(v) for k, v in d.controller.gains.items()},
         "max_real_pole_1ps": float(np.max(d.poles.real)) if d.poles.size else None,
+        "poles": [{"real": float(z.real), "imag": float(z.imag)} for z in np.sort_complex(d.poles)],
         "choice": to_jsonable(d.choice),
         "notes": list(d.notes),
     }
 
 
+def _verdict_row(v: RequirementVerdict) -> tuple:
+    return (
+        v.status,
+        v.name,
+        v.point or "-",
+        v.design or "-",
+        v.model or "-",
+        v.measured,
+        f"{v.comparison} {v.required:.4g}",
+        v.unit,
+        v.margin,
+        v.source,
+    )
+
+
+_VERDICT_HEADERS = (
+    "status",
+    "requirement",
+    "point",
+    "design",
+    "model",
+    "measured",
+    "required",
+    "unit",
+    "margin",
+    "source",
+)
+
+
+def requirement_tables(result: RunResult) -> dict[str, ReportTable]:
+    """The requirement tables: failed and warned verdicts, the envelope map, and every verdict."""
+    attention = [*result.failed_requirements, *result.warned_requirements]
+    tables = {
+        "attention": ReportTable(
+            _VERDICT_HEADERS,
+            tuple(_verdict_row(v) for v in attention),
+            caption=f"Requirements not met: {len(result.failed_requirements)} FAIL (fail the "
+            f"run), {len(result.warned_requirements)} WARN (reported only), of "
+            f"{len(result.verdicts)} judged",
+        ),
+        "map": envelope_map(result),
+        "all": ReportTable(
+            _VERDICT_HEADERS,
+            tuple(_verdict_row(v) for v in result.verdicts),
+            caption="Every requirement verdict (margin: distance to the requirement, positive "
+            "when met)",
+        ),
+    }
+    return tables
+
+
+def envelope_map(result: RunResult) -> ReportTable:
+    """Per point and model: the flying-qualities Level reached, the worst loop-at-a-time gain
+    and phase margins, the worst disk margin, and how many requirements failed or warned."""
+    rows = []
+    for p in result.points:
+        for model in p.trims:
+            here = [v for v in result.verdicts if v.point == p.label and v.model == model]
+            if not here:
+                continue
+
+            def worst(prefix: str, vs=here) -> float:
+                vals = [v.measured for v in vs if v.name.startswith(prefix)]
+                return min(vals) if vals else math.nan
+
+            level = next((v.measured for v in here if v.name == "fq_level"), math.nan)
+            rows.append(
+                (
+                    p.label,
+                    model,
+                    f"Level {level:.0f}" if math.isfinite(level) else "-",
+                    worst("margin_gain_"),
+                    worst("margin_phase_"),
+                    worst("disk_margin_input_gain"),
+                    worst("disk_margin_output_gain"),
+                    sum(v.fails_run for v in here),
+                    sum(not v.passed and v.severity == "warn" for v in here),
+                )
+            )
+    return ReportTable(
+        (
+            "point",
+            "model",
+            "flying qualities",
+            "worst GM dB",
+            "worst PM deg",
+            "disk input dB",
+            "disk output dB",
+            "FAIL",
+            "WARN",
+        ),
+        tuple(rows),
+        caption="Envelope map: Level and worst margins per point and model",
+    )
+
+
 def summary_tables(result: RunResult) -> list[ReportTable]:
-    """The tables of the terminal summary and the report."""
+    """The tables of the terminal summary: requirements not met, the envelope map, trims,
+    simulations and the CasADi-vs-JSBSim differences (the report adds every verdict)."""
+    req = requirement_tables(result)
     trims = ReportTable(
         ("point", "model", "converged", "alpha deg", "theta deg", "throttle", "elevator deg"),
         tuple(
@@ -819,40 +1092,22 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
         ),
         caption="Trim per point and model",
     )
-    checks = ReportTable(
-        ("point", "design", "check", "verdict", "margin dB", "at rad/s"),
-        tuple(
-            (
-                c.point,
-                c.design,
-                v.name,
-                "PASS" if v.passed else ("info" if v.name in c.advisory else "FAIL"),
-                v.worst_margin_db,
-                v.worst_omega_rps,
-            )
-            for c in result.checks
-            for v in c.verdicts
-        ),
-        caption="Robustness checks (margin > 0 dB passes; loop broken where noted in the JSON)",
-    )
-    tables = [trims, checks]
+    tables = [req["attention"], req["map"], trims]
     if result.simulations:
         rows = []
         for s in result.simulations:
             stats = {st["name"]: st for st in s.metrics.get("signals", [])}
             rms = {k: v.get("rms_deviation") for k, v in stats.items()}
-            tracking = s.metrics.get("tracking", [])
-            stepped = [m for m in tracking if m.get("rise_time_s") is not None]
-            first = (stepped or tracking or [{}])[0]
+            calm = s.command_response or {}
             rows.append(
                 (
                     s.point,
                     s.model,
                     s.seed,
                     "DEPARTED" if s.departed else "ok",
-                    first.get("channel", "-"),
-                    first.get("rise_time_s"),
-                    first.get("overshoot_pct"),
+                    calm.get("rise_time_s"),
+                    calm.get("overshoot_pct"),
+                    calm.get("settling_time_s"),
                     rms.get("alpha_rad"),
                     rms.get("nz_g"),
                     Path(s.log_path).name,
@@ -865,15 +1120,16 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
                     "model",
                     "seed",
                     "status",
-                    "channel",
-                    "rise s",
-                    "overshoot %",
+                    "calm rise s",
+                    "calm overshoot %",
+                    "calm settling s",
                     "alpha rms rad",
                     "nz rms g",
                     "log",
                 ),
                 tuple(rows),
-                caption="Closed-loop nonlinear runs (metrics from the replayed MCAP logs)",
+                caption="Closed-loop nonlinear runs: step metrics of the calm-air run (scenario "
+                "commands, no gust), RMS of the gusty run (metrics from the replayed MCAP logs)",
             )
         )
     if result.model_differences:
@@ -921,22 +1177,42 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
     from flightval.flightlog import read_log
     from flightval.replay import plot_history, plot_overlay
 
+    n_fail, n_warn = len(result.failed_requirements), len(result.warned_requirements)
     verdict = (
-        "PASS: every check the scenario asks for passed"
+        f"PASS: all {len(result.verdicts)} requirements that fail the run are met"
+        + (f"; {n_warn} WARN" if n_warn else "")
         if result.passed
-        else f"FAIL: {len(result.failures)} check(s) failed"
+        else f"FAIL: {len(result.failures)} failure(s), {n_fail} requirement(s) not met"
+        + (f", {n_warn} WARN" if n_warn else "")
     )
     tables = summary_tables(result)
+    req = requirement_tables(result)
+    other = [f for f in result.failures if not f.startswith(("FAIL ", "WARN "))]
     sections = [
         ReportSection(
             "Scenario",
             (sc["scenario"]["description"] or sc.name, f"Scenario file: {sc.path}"),
         ),
-        ReportSection("Failures", tuple(result.failures) or ("none",)),
-        ReportSection("Trim", tables=(tables[0],)),
         ReportSection(
-            "Robustness checks",
-            tables=(tables[1],),
+            "Requirements not met",
+            (
+                "FAIL verdicts fail the run; WARN verdicts are reported only (requirements."
+                "fail_on and requirements.judged_models say which are which).",
+                *(f"Other failure: {f}" for f in other),
+            ),
+            tables=(req["attention"],),
+        ),
+        ReportSection(
+            "Envelope map",
+            ("Flying-qualities Level (MIL-F-8785C) and worst margins per point and model.",),
+            tables=(req["map"],),
+            figures=tuple(_envelope_figures(result)),
+        ),
+        ReportSection("Trim", tables=(tables[2],)),
+        ReportSection("Designs", tables=(_design_table(result),)),
+        ReportSection(
+            "Requirement verdicts",
+            tables=(req["all"],),
             figures=tuple(f for c in result.checks for f in c.figures),
         ),
     ]
@@ -980,7 +1256,7 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
             ReportSection(
                 "Nonlinear simulation",
                 tuple(consistency + estimator),
-                tables=(tables[2],),
+                tables=(tables[3],),
                 figures=tuple(figs),
             )
         )
@@ -1012,6 +1288,41 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
     return Report(f"flightval run: {sc.name}", verdict, tuple(sections))
 
 
+def _design_table(result: RunResult) -> ReportTable:
+    """Each design at each point: method, named gains and closed-loop poles of the design loop."""
+
+    def pole(z: dict) -> str:
+        re_, im = z["real"], z["imag"]
+        if im < 0:
+            return ""
+        return f"{re_:.3g}" if im == 0 else f"{re_:.3g} ± {im:.3g}j"
+
+    rows = []
+    for name, by_point in result.designs.items():
+        for label, d in by_point.items():
+            gains = ", ".join(f"{k} {v:.4g}" for k, v in d["gains"].items())
+            poles = ", ".join(p for p in (pole(z) for z in d.get("poles", [])) if p)
+            rows.append((name, label, d["method"], gains or "-", poles))
+    return ReportTable(
+        ("design", "point", "method", "gains", "closed-loop poles 1/s"),
+        tuple(rows),
+        caption="Designs per point (poles of the design loop: design plant and controller)",
+    )
+
+
+def _envelope_figures(result: RunResult) -> list[Path]:
+    """Envelope maps (VT x altitude) of the Level and worst phase margin, one per model."""
+    if not result.verdicts or not result.points:
+        return []
+    from flightval.requirements.plots import plot_envelope_map
+
+    fig_dir = result.run_dir / "figures"
+    return [
+        plot_envelope_map(result.points, result.verdicts, model, fig_dir)
+        for model in dict.fromkeys(v.model for v in result.verdicts if v.model)
+    ]
+
+
 def _fmt(d: dict | None) -> str:
     if not d:
         return "-"
@@ -1021,7 +1332,11 @@ def _fmt(d: dict | None) -> str:
 def terminal_summary(result: RunResult) -> str:
     """The summary printed at the end of ``flightval run``."""
     tables = "\n\n".join(text_table(t) for t in summary_tables(result))
+    n_warn = len(result.warned_requirements)
     status = "PASS" if result.passed else f"FAIL ({len(result.failures)} failures)"
+    status += f", {len(result.verdicts)} requirements judged" + (
+        f", {n_warn} WARN (see the first table)" if n_warn else ""
+    )
     lines = [f"result: {status}"]
     lines += [f"  - {f}" for f in result.failures[:20]]
     if len(result.failures) > 20:

@@ -76,6 +76,18 @@ def _origin_problem(values: list) -> str | None:
 
 _MODELS = tuple(MODEL_BACKENDS)
 _GUST_LEVELS = ("none", "light", "moderate", "severe")
+#: Requirement groups ``requirements.fail_on`` may name (docs/requirements.md).
+REQUIREMENT_GROUPS = (
+    "bounds",
+    "model_form",
+    "margins",
+    "disk_margins",
+    "fq_level",
+    "flying_qualities",
+    "command_response",
+    "gust_response",
+    "schedule",
+)
 
 SCHEMA = Table(
     {
@@ -179,6 +191,137 @@ SCHEMA = Table(
                     default=0.0,
                     min=0.0,
                     doc="reduced-order model keeps modes slower than this [rad/s] (0: off)",
+                ),
+            }
+        ),
+        "requirements": Table(
+            {
+                "gain_margin_db": Key(
+                    "float",
+                    default=6.0,
+                    positive=True,
+                    max=40.0,
+                    doc="loop-at-a-time gain margin, up and down, each actuator and sensor "
+                    "loop [dB] (MIL-F-9490D)",
+                ),
+                "phase_margin_deg": Key(
+                    "float",
+                    default=45.0,
+                    positive=True,
+                    max=90.0,
+                    doc="loop-at-a-time phase margin [deg] (MIL-F-9490D)",
+                ),
+                "margin_bands": Key(
+                    "bool",
+                    default=False,
+                    doc="MIL-F-9490D frequency bands: 4.5 dB / 30 deg below 0.06 Hz, "
+                    "8 dB / 60 deg above the first structural mode",
+                ),
+                "structural_mode_hz": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    doc="first structural mode for margin_bands [Hz] (0: none)",
+                ),
+                "disk_margin_alpha": Key(
+                    "float",
+                    default=0.667,
+                    min=0.0,
+                    max=2.0,
+                    doc="multiloop disk margin at plant input and output [-] "
+                    "(0.667 = +-6 dB, +-36.9 deg)",
+                ),
+                "disk_margin_judged": Key(
+                    "str",
+                    default="loop_independent",
+                    choices=("loop_independent", "full_complex"),
+                    doc="disk margin judged (the other is shown beside it)",
+                ),
+                "flight_phase": Key(
+                    "str",
+                    default="A",
+                    choices=("A", "B", "C"),
+                    doc="MIL-F-8785C flight-phase category (class IV)",
+                ),
+                "combat": Key(
+                    "bool",
+                    default=False,
+                    doc="Category A combat / ground attack (Dutch roll zeta >= 0.4)",
+                ),
+                "level": Key(
+                    "int",
+                    default=1,
+                    min=1,
+                    max=3,
+                    doc="required flying-qualities Level (MIL-F-8785C)",
+                ),
+                "rise_time_max_s": Key(
+                    "float",
+                    default=1.5,
+                    positive=True,
+                    doc="calm-air step response: 10-90 % rise time at most [s]",
+                ),
+                "overshoot_max_pct": Key(
+                    "float",
+                    default=30.0,
+                    min=0.0,
+                    doc="calm-air step response: overshoot at most [%]",
+                ),
+                "settling_time_max_s": Key(
+                    "float",
+                    default=5.0,
+                    positive=True,
+                    doc="calm-air step response: 2 % settling time at most [s]",
+                ),
+                "steady_state_error_max": Key(
+                    "float",
+                    default=0.05,
+                    min=0.0,
+                    doc="calm-air step response: final error at most [fraction of the step]",
+                ),
+                "gust_rms_alpha_max_rad": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    doc="gust-only run: RMS alpha deviation at most [rad] (0: not judged)",
+                ),
+                "gust_rms_q_max_rps": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    doc="gust-only run: RMS q deviation at most [rad/s] (0: not judged)",
+                ),
+                "gust_rms_nz_max_g": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    doc="gust-only run: RMS nz deviation at most [g] (0: not judged)",
+                ),
+                "surface_position_max_frac": Key(
+                    "float",
+                    default=1.0,
+                    positive=True,
+                    max=1.0,
+                    doc="gust-only run: peak surface deflection at most [fraction of travel]",
+                ),
+                "surface_rate_max_frac": Key(
+                    "float",
+                    default=1.0,
+                    positive=True,
+                    max=1.0,
+                    doc="gust-only run: peak surface rate at most [fraction of the rate limit]",
+                ),
+                "fail_on": Key(
+                    "list[str]",
+                    default=["bounds", "margins", "disk_margins", "fq_level", "schedule"],
+                    choices=REQUIREMENT_GROUPS,
+                    doc="requirement groups whose failure fails the run (the rest warn)",
+                ),
+                "judged_models": Key(
+                    "list[str]",
+                    default=["casadi"],
+                    choices=_MODELS,
+                    doc="models whose linear-plant verdicts may fail the run (others warn)",
                 ),
             }
         ),
@@ -397,9 +540,26 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 
 
 def _set_dotted(data: dict, dotted: str, value: Any) -> None:
+    """Set ``a.b.c`` (tables) or ``design[0].params.gains`` (an entry of an array of tables).
+
+    Raises
+    ------
+    InputError
+        When an index names an entry the array of tables does not have.
+    """
     *parents, last = dotted.split(".")
     for part in parents:
-        data = data.setdefault(part, {})
+        m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]", part)
+        if m is None:
+            data = data.setdefault(part, {})
+            continue
+        name, index = m.group(1), int(m.group(2))
+        entries = data.get(name)
+        if not isinstance(entries, list) or index >= len(entries):
+            n = len(entries) if isinstance(entries, list) else 0
+            allowed = f"{name}[0]..{name}[{n - 1}]" if n else f"no [[{name}]] entries exist"
+            raise InputError(f"--set {dotted}: no entry {part}; allowed: {allowed}")
+        data = entries[index]
     data[last] = value
 
 

@@ -41,10 +41,11 @@ from flightval.analysis.uncertainty import (
     multiplicative_from_models,
     parameter_variation,
 )
-from flightval.analysis.verdict import Verdict, compare
+from flightval.analysis.verdict import BoundCheck, compare
 
 __all__ = [
     "Bound",
+    "BoundCheck",
     "ClassicalMargins",
     "DiskMargin",
     "HinfPeak",
@@ -56,7 +57,6 @@ __all__ = [
     "ReducedModel",
     "SigmaResponse",
     "SingularPlantError",
-    "Verdict",
     "add_integrators",
     "check_bound",
     "check_bounds",

@@ -3,7 +3,7 @@
 DESIGN.md, "Multivariable frequency analysis": σ_min(GK) large where disturbances and commands
 live, σ_min(GK(0)) > r/δ for a steady-state step error below δ, σ_max(GK) small where sensor
 noise lives, and σ_max(T) < 1/m(ω) for stability robustness to multiplicative uncertainty.
-Each bound knows which loop quantity it constrains and checks into a :class:`Verdict`.
+Each bound knows which loop quantity it constrains and checks into a :class:`BoundCheck`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 
 from flightval.analysis.loops import LoopQuantities
 from flightval.analysis.sigma import as_state_space_data, evaluate, freqresp, singular_values
-from flightval.analysis.verdict import Verdict, compare
+from flightval.analysis.verdict import BoundCheck, compare
 from flightval.errors import InputError
 from flightval.serialize import to_jsonable as to_plain
 
@@ -260,7 +260,7 @@ def _quantity(lq: LoopQuantities, quantity: str) -> np.ndarray:
     return lq.sigma("S").max
 
 
-def check_bound(bound: Bound, lq: LoopQuantities) -> Verdict:
+def check_bound(bound: Bound, lq: LoopQuantities) -> BoundCheck:
     """Compare the loop quantity the bound constrains with the bound on the loop's grid."""
     w = lq.omega_rps
     mask = bound.mask(w)
@@ -279,12 +279,12 @@ def check_bound(bound: Bound, lq: LoopQuantities) -> Verdict:
     )
 
 
-def check_bounds(bounds: list[Bound], lq: LoopQuantities) -> list[Verdict]:
+def check_bounds(bounds: list[Bound], lq: LoopQuantities) -> list[BoundCheck]:
     """:func:`check_bound` for each bound."""
     return [check_bound(b, lq) for b in bounds]
 
 
-def robust_stability_check(lq: LoopQuantities, m: Any, source: str = "m(omega)") -> Verdict:
+def robust_stability_check(lq: LoopQuantities, m: Any, source: str = "m(omega)") -> BoundCheck:
     """σ_max(T(jω)) < 1/m(ω) on the loop's own grid (m given on the same grid).
 
     The margin is -20 log10(m σ_max(T)) [dB]; the verdict passes when it is positive everywhere.
@@ -307,7 +307,9 @@ def robust_stability_check(lq: LoopQuantities, m: Any, source: str = "m(omega)")
     )
 
 
-def check_steady_state(L: Any, r: float, delta: float, name: str = "steady_state_error") -> Verdict:
+def check_steady_state(
+    L: Any, r: float, delta: float, name: str = "steady_state_error"
+) -> BoundCheck:
     """σ_min(L(0)) > r/δ: steady-state step error below δ for commands of size r.
 
     With e_ss = S(0) r and σ_max(S(0)) ≈ 1/σ_min(L(0)). A loop with an integrator in every
@@ -338,7 +340,7 @@ def check_steady_state(L: Any, r: float, delta: float, name: str = "steady_state
         else -math.inf
     )
     passed = sv_min > need
-    return Verdict(
+    return BoundCheck(
         name, passed, margin, 0.0, () if passed else ((0.0, 0.0),),
         f"sigma_min(L(0)) > r/delta = {need:g}",
         {"sigma_min_L0": sv_min, "r": r, "delta": delta},

@@ -17,7 +17,7 @@ from flightval.analysis.margins import (
     disk_margin_from_loop,
     loop_at_a_time_margins,
 )
-from flightval.analysis.verdict import Verdict
+from flightval.analysis.verdict import BoundCheck
 from flightval.serialize import to_jsonable as to_plain
 
 __all__ = ["LoopReport", "loop_report"]
@@ -31,7 +31,7 @@ class LoopReport:
     peaks: dict[str, HinfPeak]
     disk_margins: dict[str, DiskMargin]
     loop_at_a_time: dict[str, LoopAtATimeMargins]
-    verdicts: tuple[Verdict, ...] = field(default=())
+    verdicts: tuple[BoundCheck, ...] = field(default=())
 
     @property
     def passed(self) -> bool:
@@ -73,7 +73,7 @@ def loop_report(
     """
     w = np.atleast_1d(np.asarray(omega_rps, dtype=float)).ravel()
     loops, peaks, disks, lat = {}, {}, {}, {}
-    verdicts: list[Verdict] = []
+    verdicts: list[BoundCheck] = []
     for at in ("output", "input"):
         lq = loop_quantities(G, K, w, at)
         ls = loop_systems(G, K, at)

@@ -23,7 +23,7 @@ import numpy as np
 from flightval.analysis.hinf import hinf_peak
 from flightval.analysis.loops import loop_systems
 from flightval.analysis.sigma import freqresp, singular_values
-from flightval.analysis.verdict import Verdict, compare
+from flightval.analysis.verdict import BoundCheck, compare
 from flightval.errors import InputError
 from flightval.serialize import finite_or_none
 
@@ -211,7 +211,7 @@ def disk_margin(G: Any, K: Any, at: str = "input", skew: float = 0.0) -> DiskMar
     return disk_margin_from_loop(loop_systems(G, K, at).L, skew, at)
 
 
-def lqr_guarantee_check(A: Any, B: Any, K: Any, omega_rps: Any, rtol: float = 1e-9) -> Verdict:
+def lqr_guarantee_check(A: Any, B: Any, K: Any, omega_rps: Any, rtol: float = 1e-9) -> BoundCheck:
     """Check σ_min(I + KΦ(jω)B) ≥ 1 (LQR return-difference inequality) at the plant input.
 
     The inequality holds for every LQR gain with R = ρI; with a general R only the weighted

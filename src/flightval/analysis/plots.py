@@ -17,12 +17,12 @@ from flightval.analysis.bounds import Bound
 from flightval.analysis.loops import LoopQuantities
 from flightval.analysis.sigma import SigmaResponse
 
-__all__ = ["plot_loop_vs_target", "plot_sensitivities", "plot_sigma"]
+__all__ = ["figure_axes", "plot_loop_vs_target", "plot_sensitivities", "plot_sigma"]
 
 _FORBIDDEN = {"lower": "#d62728", "upper": "#9467bd"}
 
 
-def _figure() -> tuple[Any, Any]:
+def figure_axes() -> tuple[Any, Any]:
     # A bare Figure renders through the Agg canvas on savefig: no pyplot, no GUI backend, and
     # the caller's pyplot backend is left alone.
     from matplotlib.figure import Figure
@@ -90,7 +90,7 @@ def plot_sigma(
     """
     if isinstance(responses, SigmaResponse):
         responses = {"G": responses}
-    fig, ax = _figure()
+    fig, ax = figure_axes()
     curves = []
     colors = ["#1f77b4", "#ff7f0e", "#2ca02c", "#8c564b", "#e377c2", "#17becf"]
     for i, (label, r) in enumerate(responses.items()):

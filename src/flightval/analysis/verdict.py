@@ -1,4 +1,7 @@
-"""Typed pass/fail verdicts of frequency-domain checks (JSON-serialisable).
+"""Frequency-domain comparisons q(ω) against a bound b(ω) (JSON-serialisable).
+
+A ``BoundCheck`` is the raw result of one comparison; the product reports it as a
+:class:`flightval.requirements.verdict.RequirementVerdict` (``flightval.checks``).
 
 A check compares a quantity q(ω) (a singular value of a loop) with a bound b(ω) on a grid. The
 margin in dB is 20 log10(q/b) for a lower bound (q must stay above b) and 20 log10(b/q) for an
@@ -16,11 +19,11 @@ import numpy as np
 from flightval.serialize import finite_or_none
 from flightval.serialize import to_jsonable as to_plain
 
-__all__ = ["Verdict", "compare", "violating_ranges"]
+__all__ = ["BoundCheck", "compare", "violating_ranges"]
 
 
 @dataclass(frozen=True)
-class Verdict:
+class BoundCheck:
     """Result of one check.
 
     Attributes
@@ -84,7 +87,7 @@ def compare(
     compared: str,
     mask: Any = None,
     details: dict[str, Any] | None = None,
-) -> Verdict:
+) -> BoundCheck:
     """Compare q(ω) with a lower or upper bound b(ω) (both absolute, not dB).
 
     Parameters
@@ -110,12 +113,12 @@ def compare(
     margin = np.where(np.isnan(margin), -np.inf, margin)
     if not sel.any():
         note = {"note": "no grid point in the bound's frequency range"}
-        return Verdict(name, True, math.inf, math.nan, (), compared, {**note, **(details or {})})
+        return BoundCheck(name, True, math.inf, math.nan, (), compared, {**note, **(details or {})})
     m_sel = np.where(sel, margin, np.inf)
     k = int(np.argmin(m_sel))
     worst = float(m_sel[k])
     bad = sel & (margin <= 0.0)
-    return Verdict(
+    return BoundCheck(
         name=name,
         passed=bool(not bad.any()),
         worst_margin_db=worst,

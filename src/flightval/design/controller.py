@@ -127,6 +127,46 @@ def controller_feedback(ctrl: dict) -> tuple[np.ndarray, ...]:
     return a, b, c, d
 
 
+def close_loop(
+    plant: dict, ctrl: LinearController
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The plant closed with a controller, from the controller's references to the plant outputs.
+
+    Plant ``xp' = Ap xp + Bp u, y = Cp xp + Dp u`` (``plant``: A, B, C, D with ``inputs`` and
+    ``outputs`` name lists, deviations from trim); controller as :class:`LinearController`
+    (``xc' = Ak xc + Bk v, u = Ck xc + Dk v, v = [y_meas; r]``). The controller's measurements
+    and commands are found in the plant's outputs and inputs by name; plant inputs it does not
+    command stay zero. With E = (I - Dky Dpm)^-1, u = E (Ck xc + Dky Cpm xp + Dkr r).
+
+    Returns
+    -------
+    (A, B, C, D) : closed loop, x = [xp; xc], inputs the controller's references, outputs the
+        plant's outputs (in ``plant["outputs"]`` order)
+    """
+    ap, bp, cp, dp = (np.asarray(plant[k], float) for k in "ABCD")
+    ins, outs = list(plant["inputs"]), list(plant["outputs"])
+    iu = [ins.index(c) for c in ctrl.commands]
+    iy = [outs.index(m) for m in ctrl.measurements]
+    nk, ny = ctrl.n_states, len(ctrl.measurements)
+    ak = np.asarray(ctrl.A, float).reshape(nk, nk)
+    bk = np.asarray(ctrl.B, float).reshape(nk, -1)
+    ck = np.asarray(ctrl.C, float).reshape(len(iu), nk)
+    dk = np.asarray(ctrl.D, float).reshape(len(iu), -1)
+    bky, bkr, dky, dkr = bk[:, :ny], bk[:, ny:], dk[:, :ny], dk[:, ny:]
+    bpu, cpm, dpm = bp[:, iu], cp[iy], dp[np.ix_(iy, iu)]
+    e = np.linalg.inv(np.eye(len(iu)) - dky @ dpm)
+    u_x = e @ np.hstack([dky @ cpm, ck])  # u = u_x [xp; xc] + u_r r
+    u_r = e @ dkr
+    ym_x = np.hstack([cpm, np.zeros((cpm.shape[0], nk))]) + dpm @ u_x
+    top = np.hstack([ap, np.zeros((ap.shape[0], nk))]) + bpu @ u_x
+    bottom = np.hstack([np.zeros((nk, ap.shape[0])), ak]) + bky @ ym_x
+    a = np.vstack([top, bottom])
+    b = np.vstack([bpu @ u_r, bkr + bky @ dpm @ u_r])
+    c = np.hstack([cp, np.zeros((cp.shape[0], nk))]) + dp[:, iu] @ u_x
+    d = dp[:, iu] @ u_r
+    return a, b, c, d
+
+
 def closed_loop_a(plant: dict, ctrl: dict) -> np.ndarray:
     """State matrix of the plant closed with the controller, u = Ck xc + Dk y (Dp = 0 or not).
 

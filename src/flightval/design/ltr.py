@@ -11,12 +11,16 @@ Recovery is exact only for minimum-phase plants; right-half-plane transmission z
 
 Recovery error at frequency ω: e(ω) = σ_max(L_rec(jω) - L_tgt(jω)) / (1 + σ_max(L_tgt(jω)));
 the scalar error of a sweep point is its maximum over the grid.
+
+A sweep may also be judged by an ``accept(K, L)`` test of each stable point, e.g. the stability
+margins of ``flightval.requirements.margins`` on the physical plant (actuator commands to
+measured outputs) closed by the compensator as it will be flown.
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -59,7 +63,7 @@ class LoopBounds:
     def check(self, sv: np.ndarray, error: float) -> tuple[bool, str, tuple]:
         """Whether a loop's singular values (n_ω, k) meet the bounds.
 
-        Returns (passed, reason in words, the ``flightval.analysis.verdict.Verdict`` objects).
+        Returns (passed, reason in words, the ``flightval.analysis.verdict.BoundCheck`` objects).
         """
         from flightval.analysis.verdict import compare
 
@@ -131,8 +135,11 @@ class LTRPoint:
     meets_bounds: bool
     reason: str
     verdicts: tuple = ()
+    details: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        from flightval.serialize import to_jsonable
+
         return {
             "parameter": self.parameter,
             "error": self.error,
@@ -140,6 +147,7 @@ class LTRPoint:
             "meets_bounds": self.meets_bounds,
             "reason": self.reason,
             "verdicts": [v.to_dict() for v in self.verdicts],
+            "details": to_jsonable(self.details),
         }
 
 
@@ -223,7 +231,7 @@ def _rhp_zeros(a, b, c, d) -> np.ndarray:
     return z[z.real > 1e-9]
 
 
-def _finish(side, w, target, loops, params, gains, bounds, a, b, c, d):
+def _finish(side, w, target, loops, params, gains, bounds, a, b, c, d, accept=None):
     tgt_g = freqresp(target, w)
     tgt_sv = singular_values(tgt_g)
     points = []
@@ -241,7 +249,25 @@ def _finish(side, w, target, loops, params, gains, bounds, a, b, c, d):
             ok, why = False, "closed loop unstable"
         points.append(LTRPoint(float(par), k, ell, sv, e_w, err, stable, ok, why, verdicts))
     order = np.argsort(-np.asarray(params, float))
-    chosen = next((int(i) for i in order if points[i].meets_bounds), None)
+    chosen = None
+    for i in (int(j) for j in order):
+        pt = points[i]
+        if not pt.meets_bounds:
+            continue
+        if chosen is not None:  # a larger parameter was chosen: the costly test is not run
+            if accept is not None:
+                why = f"{pt.reason}; accept test not run (a larger parameter was chosen)"
+                points[i] = replace(pt, reason=why)
+            continue
+        if accept is None:
+            chosen = i
+            continue
+        acc_ok, acc_why, details = accept(pt.K, pt.L)
+        points[i] = replace(
+            pt, meets_bounds=acc_ok, reason=f"{pt.reason}; {acc_why}", details=details
+        )
+        if acc_ok:
+            chosen = i
     z = _rhp_zeros(a, b, c, d)
     notes = []
     if z.size:
@@ -266,7 +292,18 @@ def _grid(omega_rps, bounds):
 
 
 def ltr_input(
-    A, B, C, K, nus, *, M0=None, N=None, D=None, omega_rps=None, bounds: LoopBounds | None = None
+    A,
+    B,
+    C,
+    K,
+    nus,
+    *,
+    M0=None,
+    N=None,
+    D=None,
+    omega_rps=None,
+    bounds: LoopBounds | None = None,
+    accept=None,
 ) -> LTRSweep:
     """Recovery at the plant input: sweep ν for a given state-feedback gain K.
 
@@ -278,6 +315,11 @@ def ltr_input(
     M0 (n, n) : nominal process noise (default I); N (p, p) : measurement noise (default I)
     omega_rps : frequency grid [rad/s] (ignored when ``bounds`` gives one)
     bounds : bounds on K(s)G(s) and the recovery error; the largest ν meeting them is chosen
+    accept : optional further test of a stable sweep point, ``accept(K, L)`` returning
+        (passed, reason in words, details dict), e.g. stability margins of the compensator
+        closed around the physical plant (``flightval.requirements.margins``); a point is
+        chosen only if
+        it meets ``bounds`` and passes ``accept``. The details are kept in ``LTRPoint.details``.
     """
     a, b, c, d = _mats(A, B, C, D)
     n, p = a.shape[0], c.shape[0]
@@ -295,7 +337,7 @@ def ltr_input(
         loops.append(loop_at_input(a, b, c, d, k, ell))
     target = StateSpaceData(a, b, k, np.zeros((k.shape[0], b.shape[1])))
 
-    return _finish("input", w, target, loops, nus, gains, bounds, a, b, c, d)
+    return _finish("input", w, target, loops, nus, gains, bounds, a, b, c, d, accept)
 
 
 def ltr_output(

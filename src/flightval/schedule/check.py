@@ -75,7 +75,7 @@ def loop_responses(plant: dict, ctrl: dict, omega_rps: np.ndarray) -> dict:
 
 
 def _verdict_data(v) -> dict:
-    """A Verdict as plain data (non-finite numbers kept; rebuilt with ``Verdict(**d)``)."""
+    """A BoundCheck as plain data (non-finite numbers kept; rebuilt with ``BoundCheck(**d)``)."""
     return dataclasses.asdict(v)
 
 

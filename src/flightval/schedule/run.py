@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from flightval.analysis.verdict import Verdict
+from flightval.analysis.verdict import BoundCheck
 from flightval.design.recipes import validate_recipe
 from flightval.errors import InputError
 from flightval.schedule.check import check_pair, model_form_point
@@ -261,7 +261,7 @@ class PairCheck:
     axis : 'vt' or 'alt' (the axis along which they are neighbours)
     kind : 'multiplicative' (σ_max(T_i) < 1/m_ij) or 'additive' (fallback, non-square/singular)
     note : why the fallback was used, or ''
-    first_order, exact : bound verdicts (``flightval.analysis.verdict.Verdict``) with ΔG to
+    first_order, exact : bound verdicts (``flightval.analysis.verdict.BoundCheck``) with ΔG to
         first order and exact
     neighbour, midpoint : exact checks {'stable', 'max_real', 'disk_margin', 'gain_margin_db',
         'phase_margin_deg'}; midpoint None when it could not be trimmed
@@ -274,8 +274,8 @@ class PairCheck:
     axis: str
     kind: str
     note: str
-    first_order: Verdict
-    exact: Verdict
+    first_order: BoundCheck
+    exact: BoundCheck
     neighbour: dict
     midpoint: dict | None
     midpoint_message: str
@@ -648,9 +648,9 @@ def _pair_checks(a, b, ax, res, nonsquare_rule: str) -> list[PairCheck]:
     return out
 
 
-def _verdict(data: dict) -> Verdict:
+def _verdict(data: dict) -> BoundCheck:
     ranges = tuple(tuple(r) for r in data["violating_ranges_rps"])
-    return Verdict(**{**data, "violating_ranges_rps": ranges})
+    return BoundCheck(**{**data, "violating_ranges_rps": ranges})
 
 
 def _assemble(s, vts, alts, nodes, node_round, pairs, model_form, rounds, unresolved, out_dir):
