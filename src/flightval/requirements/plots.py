@@ -18,10 +18,10 @@ def plot_envelope_map(
     model: str,
     out_dir: Path,
 ) -> Path:
-    """One model's envelope (VT [ft/s] x altitude [ft]): each point coloured by the
-    flying-qualities Level it reached (green 1, amber 2, red 3 or worse, grey not judged),
-    annotated with its worst loop-at-a-time phase margin [deg] and the number of failed
-    requirements.
+    """One model's envelope (VT [ft/s] x altitude [ft]): each point coloured by its verdicts
+    (red: a requirement that fails the run is not met, amber: only WARN, green: all met),
+    annotated with the flying-qualities Level reached, the worst loop-at-a-time phase margin
+    [deg] and the numbers of FAIL and WARN verdicts.
 
     Parameters
     ----------
@@ -33,21 +33,23 @@ def plot_envelope_map(
     from flightval.analysis.plots import figure_axes
 
     fig, ax = figure_axes()
-    colours = {1: "#2e7d32", 2: "#f9a825", 3: "#c62828", 4: "#c62828"}
     for p in points:
         here = [v for v in verdicts if v.point == p.label and v.model == model]
+        if not here:
+            continue
         level = next((v.measured for v in here if v.name == "fq_level"), math.nan)
         pms = [v.measured for v in here if v.name.startswith("margin_phase_")]
         n_fail = sum(v.fails_run for v in here)
-        colour = colours.get(int(level), "#9e9e9e") if math.isfinite(level) else "#9e9e9e"
+        n_warn = sum(not v.passed and v.severity == "warn" for v in here)
+        colour = "#c62828" if n_fail else "#f9a825" if n_warn else "#2e7d32"
         x, y = p.condition.vt_fps, p.condition.alt_ft
-        ax.scatter([x], [y], s=900, c=colour, marker="s", edgecolors="k")
-        text = f"L{level:.0f}" if math.isfinite(level) else "-"
+        ax.scatter([x], [y], s=2600, c=colour, marker="s", edgecolors="k")
+        lines = [f"Level {level:.0f}" if math.isfinite(level) else "Level -"]
         if pms:
-            text += f"\nPM {min(pms):.0f}°"
-        if n_fail:
-            text += f"\n{n_fail} FAIL"
-        ax.annotate(text, (x, y), ha="center", va="center", fontsize=7, color="white")
+            lines.append(f"PM {min(pms):.0f}°")
+        if n_fail or n_warn:
+            lines.append(f"{n_fail} FAIL\n{n_warn} WARN")
+        ax.annotate("\n".join(lines), (x, y), ha="center", va="center", fontsize=7)
     vts = [p.condition.vt_fps for p in points]
     alts = [p.condition.alt_ft for p in points]
     pad_x = max(25.0, 0.15 * (max(vts) - min(vts)))
@@ -56,10 +58,15 @@ def plot_envelope_map(
     ax.set_ylim(min(alts) - pad_y, max(alts) + pad_y)
     ax.set_xlabel("true airspeed VT [ft/s]")
     ax.set_ylabel("altitude [ft]")
-    ax.set_title(f"{model}: flying-qualities Level, worst phase margin, failed requirements")
+    ax.set_title(
+        f"{model}: verdicts per point (green all met, amber WARN only, red FAIL)\n"
+        "flying-qualities Level, worst loop-at-a-time phase margin",
+        fontsize=10,
+    )
     ax.grid(True, alpha=0.3)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"envelope_map_{model}.png"
+    fig.tight_layout()
     fig.savefig(out, dpi=110)
     return out
