@@ -298,7 +298,7 @@ def test_ctrl_c_mid_run_keeps_every_finished_log(tmp_path):
     assert proc.returncode == 130, err[-2000:]
     (results,) = tmp_path.glob("*/results.json")
     data = json.loads(results.read_text())
-    assert data["aborted"].startswith("KeyboardInterrupt") and data["passed"] is False
+    assert data["aborted"] == "SIGINT" and data["passed"] is False
     assert 1 <= len(data["logs"]) < 60
     for path in data["logs"]:
         with open(path, "rb") as f:

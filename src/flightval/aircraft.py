@@ -46,3 +46,23 @@ def resolve_aircraft_dir(name_or_path: str | Path) -> Path:
         f"allowed: {', '.join(bundled_aircraft()) or '(none found)'} or a path to a folder "
         "of the same format"
     )
+
+
+def check_aircraft_data(name_or_path: str | Path) -> Path:
+    """Resolve an aircraft and read every data file of its folder (``constants.csv`` and the
+    tables of ``flightval.models.casadi_f16.TABLE_FILES``) with the model's own readers, so
+    that a malformed file is found before any work starts. Returns the folder.
+
+    Raises
+    ------
+    InputError
+        Unknown aircraft, or a missing or malformed file: the message names the file, the line
+        and the cell (row, column) and what is allowed.
+    """
+    from flightval.models.casadi_f16 import TABLE_FILES, read_constants, read_table
+
+    folder = resolve_aircraft_dir(name_or_path)
+    read_constants(folder / "constants.csv")
+    for file_name in TABLE_FILES.values():
+        read_table(folder / file_name)
+    return folder

@@ -68,10 +68,12 @@ topic missing) raises :class:`flightval.errors.InputError`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
-import re
+import os
 import struct
+import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,6 +83,7 @@ import numpy as np
 
 from flightval import __version__
 from flightval.errors import InputError
+from flightval.paths import safe_component
 from flightval.serialize import to_jsonable
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -198,14 +201,18 @@ _FOXGLOVE_SCHEMAS: dict[str, dict] = {
 def log_file_name(scenario: str, point: str, model: str, seed: int | str) -> str:
     """File name of a run log that says scenario, point, model and seed.
 
-    Characters other than letters, digits, ``.``, ``-`` and ``+`` become ``_`` so the name is
-    safe on every file system, e.g. ``log_file_name("pitch step", "vt502_h0", "casadi", 7)``
+    Each part goes through ``flightval.paths.safe_component`` (characters other than letters,
+    digits, ``.``, ``-`` and ``+`` become ``_``, at most 64 characters; "none" when nothing is
+    left) so the name is safe on every file system, e.g.
+    ``log_file_name("pitch step", "vt502_h0", "casadi", 7)``
     -> ``"pitch_step__vt502_h0__casadi__seed7.mcap"``.
     """
 
     def clean(text: object) -> str:
-        safe = re.sub(r"[^A-Za-z0-9.+-]+", "_", str(text)).strip("._")
-        return safe or "none"
+        try:
+            return safe_component(text)
+        except ValueError:
+            return "none"
 
     return f"{clean(scenario)}__{clean(point)}__{clean(model)}__seed{clean(seed)}.mcap"
 
@@ -1233,27 +1240,72 @@ class RecoverReport:
         }
 
 
-def recover(broken: str | Path, fixed: str | Path) -> RecoverReport:
+@contextlib.contextmanager
+def _replacing(dst: Path) -> Iterator[BinaryIO]:
+    """A temporary file in ``dst``'s folder, renamed onto ``dst`` when the block completes and
+    removed when it fails (``dst`` is untouched until then)."""
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".part")
+    except OSError as exc:
+        raise InputError(
+            f"-o {dst}: cannot write in {dst.parent} ({exc.strerror or exc}); allowed: a file "
+            "in a writable folder"
+        ) from None
+    try:
+        with os.fdopen(fd, "wb") as out:
+            yield out
+            out.flush()
+            os.fsync(out.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # as a plain open() would create it
+        os.replace(tmp, dst)  # a symlink at dst is replaced, never the file it points to
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def recover(broken: str | Path, fixed: str | Path, *, force: bool = False) -> RecoverReport:
     """Copy every complete chunk (messages, schemas, channels) and metadata/attachments of a log
     into a new, finished MCAP file that the standard reader opens.
 
     Streams the source with the mcap ``StreamReader`` (chunk CRCs checked) until the data ends
     or the first damaged/incomplete record.
+
+    The input is never written: ``fixed`` must not be the input (same path, a hard or symbolic
+    link to it), an existing ``fixed`` is replaced only with ``force``, and the output is
+    written to a temporary file in its folder and renamed into place when complete.
+
+    Raises
+    ------
+    InputError
+        The input is not an MCAP file, or ``fixed`` is the input, a folder, or exists (without
+        ``force``).
     """
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.writer import CompressionType, IndexType, Writer
 
     src, dst = Path(broken), Path(fixed)
     _check_magic(src)
-    if dst.exists() and dst.resolve() == src.resolve():
-        raise InputError(f"-o {dst}: the output must differ from the input log")
+    if dst.exists() and os.path.samefile(src, dst):  # same inode: the path, a hard or soft link
+        raise InputError(
+            f"-o {dst}: is the input log {src} itself (the same file, or a link to it); "
+            "allowed: a different file (the input is never written)"
+        )
+    if dst.is_dir():
+        raise InputError(f"-o {dst}: is a folder; allowed: a file name such as FIXED.mcap")
+    if (dst.exists() or dst.is_symlink()) and not force:
+        raise InputError(
+            f"-o {dst}: the file exists; allowed: a new file name, or --force to replace it"
+        )
     schema_map: dict[int, int] = {}
     channel_map: dict[int, int] = {}
     n = {"chunks": 0, "messages": 0, "metadata": 0, "attachments": 0}
     metadata: dict[str, dict[str, str]] = {}
     last_time: int | None = None
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    with src.open("rb") as stream, dst.open("wb") as out:
+    with src.open("rb") as stream, _replacing(dst) as out:
         writer = Writer(out, compression=CompressionType.ZSTD, index_types=IndexType.ALL)
         writer.start(profile="", library=f"flightval {__version__} (recovered)")
         gen = _stream_records(stream)

@@ -29,6 +29,7 @@ import numpy as np
 
 from flightval.errors import InputError
 from flightval.flightlog import (
+    MCAP_MAGIC,
     TOPIC_COMMAND,
     TOPIC_GUST,
     TOPIC_OUTPUTS,
@@ -329,8 +330,10 @@ def _median_dt(t: np.ndarray) -> float:
 
 
 def departure_events(log: LogData) -> tuple[LogEvent, ...]:
-    """Events that report a departure (level "error" or "departure" in the text)."""
-    return tuple(e for e in log.events if e.level == "error" or "departure" in e.text.lower())
+    """Events that report a departure: their text starts with "departure" (the simulation
+    writes ``"departure: <reason>"``). Other "error" events (``"run aborted: ..."`` of a run
+    that stopped early) and the final ``"end"`` are not departures."""
+    return tuple(e for e in log.events if e.text.strip().lower().startswith("departure"))
 
 
 def check_replayable(log: LogData) -> None:
@@ -602,18 +605,49 @@ def plot_overlay(logs: Sequence[LogData], out_dir: str | Path, name: str = "over
 
 
 @dataclass(frozen=True)
+class BadLog:
+    """A log that could not be read or replayed: its path, why, and what to do about it."""
+
+    path: str
+    error: str
+    hint: str
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _bad_log(path: Path, exc: Exception) -> BadLog:
+    error = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
+    error = " ".join(error.split())
+    try:
+        with path.open("rb") as f:
+            is_mcap = f.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+    except OSError:
+        is_mcap = False
+    if is_mcap:
+        fixed = path.with_name(f"{path.stem}.recovered.mcap")
+        hint = f"flightval log recover {path} -o {fixed}"
+    else:
+        hint = "not an MCAP file: nothing to recover; remove it from the folder"
+    return BadLog(path=str(path), error=error, hint=hint)
+
+
+@dataclass(frozen=True)
 class ReplaySummary:
-    """Replay of a set of logs: one result per log, comparisons with the first, plot files."""
+    """Replay of a set of logs: one result per log, comparisons with the first, plot files,
+    and the logs that could not be read (``bad_logs``)."""
 
     results: tuple[ReplayResult, ...]
     comparisons: tuple[Comparison, ...]
     plots: tuple[str, ...]
+    bad_logs: tuple[BadLog, ...] = ()
 
     def to_dict(self) -> dict:
         return {
             "logs": [r.to_dict() for r in self.results],
             "comparisons": [c.to_dict() for c in self.comparisons],
             "plots": list(self.plots),
+            "bad_logs": [b.to_dict() for b in self.bad_logs],
         }
 
     def tables(self) -> str:
@@ -694,6 +728,13 @@ class ReplaySummary:
             )
         if self.plots:
             parts.append("\n".join(f"plot: {p}" for p in self.plots))
+        if self.bad_logs:
+            parts.append(
+                f"{len(self.bad_logs)} log(s) could not be read\n"
+                + format_table(
+                    ["log", "error", "hint"], [[b.path, b.error, b.hint] for b in self.bad_logs]
+                )
+            )
         return "\n\n".join(parts)
 
 
@@ -709,26 +750,47 @@ def replay(
     With ``plot_dir``, writes a time-history PNG per log and, for two or more logs, an overlay
     of the first ``max_overlay`` logs with their differences from the first. Comparisons with the
     first log are computed for the same logs.
+
+    A log that cannot be read or replayed (truncated, damaged, not a run log) is listed in
+    ``bad_logs`` with the reason and a hint, and the others are replayed.
+
+    Raises
+    ------
+    InputError
+        No log given or found, or none of them can be read (the first one's reason).
     """
     files = find_logs(paths)
-    results, comparisons, plots = [], [], []
+    results, comparisons, plots, bad = [], [], [], []
     kept: list[LogData] = []
     for path in files:
-        log = read_log(path)
-        results.append(analyze_log(log, surface_limits_deg))
+        try:
+            log = read_log(path)
+            result = analyze_log(log, surface_limits_deg)
+        except Exception as exc:  # one bad file must not stop the folder
+            if len(files) == 1 and isinstance(exc, InputError):
+                raise
+            bad.append(_bad_log(path, exc))
+            continue
+        results.append(result)
         if plot_dir is not None:
             plots.append(str(plot_history(log, plot_dir, surface_limits_deg)))
         if len(files) > 1 and len(kept) < max_overlay:
             if kept:
                 comparisons.append(compare_logs(kept[0], log))
             kept.append(log)
+    if not results:
+        raise InputError(
+            f"none of the {len(files)} logs can be read; first: {bad[0].path}: {bad[0].error} "
+            f"(hint: {bad[0].hint})"
+        )
     if plot_dir is not None and len(kept) >= 2:
         plots.append(str(plot_overlay(kept, plot_dir)))
-    return ReplaySummary(tuple(results), tuple(comparisons), tuple(plots))
+    return ReplaySummary(tuple(results), tuple(comparisons), tuple(plots), tuple(bad))
 
 
 __all__ = [
     "DEFAULT_SURFACE_LIMITS_DEG",
+    "BadLog",
     "Comparison",
     "ReplayResult",
     "ReplaySummary",

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -195,6 +196,13 @@ class _Progress:
         if self._progress is not None:
             self._progress.console.print(text)
 
+    def warn(self, text: str) -> None:
+        """A warning on stderr, shown with or without progress bars."""
+        if self._progress is not None:
+            self._progress.console.print(f"warning: {text}", markup=False)
+        else:
+            print(f"flightval: warning: {text}", file=sys.stderr)
+
 
 def _settings(sc: Scenario) -> RequirementSettings:
     """The scenario's ``[requirements]`` as typed settings."""
@@ -205,11 +213,121 @@ def _point_label(vt_fps: float, alt_ft: float) -> str:
     return f"vt{vt_fps:g}_h{alt_ft:g}"
 
 
+def _validate_aircraft(sc: Scenario) -> None:
+    """The scenario's aircraft exists, its data files read (``aircraft.name``), and a JSBSim
+    model is asked for only with the f16."""
+    from flightval.aircraft import check_aircraft_data
+
+    name = sc["aircraft"]["name"]
+    try:
+        check_aircraft_data(name)
+    except InputError as exc:
+        problem, _, allowed = str(exc).partition("; allowed: ")
+        raise sc.error(
+            "aircraft.name", problem, allowed or "a well-formed aircraft folder"
+        ) from None
+    models = {*sc["envelope"]["models"], *sc["simulation"]["models"]}
+    if "jsbsim" in models and Path(str(name)).name != "f16":
+        key = "envelope.models" if "jsbsim" in sc["envelope"]["models"] else "simulation.models"
+        raise sc.error(
+            key,
+            f"the JSBSim model flies only the f16, not aircraft.name = {name!r}",
+            "casadi (with any aircraft folder), or aircraft.name = 'f16' for jsbsim",
+        )
+
+
+def _validate_sim_memory(sc: Scenario) -> None:
+    """Refuse a run whose estimated memory (``SIM_BYTES_PER_SAMPLE`` per controller sample) is
+    above ``SIM_MEMORY_LIMIT_BYTES``, naming the key that made it so."""
+    from flightval.scenario import SIM_BYTES_PER_SAMPLE, SIM_MEMORY_LIMIT_BYTES
+
+    sim = sc["simulation"]
+    duration, rate = sim["duration_s"], sim["controller_rate_hz"]
+    samples = math.ceil(duration * rate)
+    estimate = samples * SIM_BYTES_PER_SAMPLE
+    if estimate <= SIM_MEMORY_LIMIT_BYTES:
+        return
+    max_samples = SIM_MEMORY_LIMIT_BYTES // SIM_BYTES_PER_SAMPLE
+    rate_only = (
+        "simulation.controller_rate_hz" in sc.overrides
+        and "simulation.duration_s" not in sc.overrides
+    )
+    key = "simulation.controller_rate_hz" if rate_only else "simulation.duration_s"
+    raise sc.error(
+        key,
+        f"simulation.duration_s {duration:g} s x simulation.controller_rate_hz {rate:g} Hz = "
+        f"{samples:,} samples per run, estimated {estimate / 1e9:.1f} GB of memory "
+        f"(~{SIM_BYTES_PER_SAMPLE / 1000:g} kB per sample: the run's arrays, its log and the "
+        f"replay of the log), above the limit of {SIM_MEMORY_LIMIT_BYTES / 1024**3:g} GiB per run",
+        f"duration_s x controller_rate_hz <= {max_samples:,} samples (e.g. "
+        f"{max_samples / rate:.0f} s at {rate:g} Hz, or {max_samples / duration:.0f} Hz for "
+        f"{duration:g} s)",
+    )
+
+
+def check_scheduler(sc: Scenario, address: str | None, timeout_s: float = 5.0) -> None:
+    """Contact the Dask scheduler ``address`` before any work starts, when the scenario will
+    use it (simulation enabled and ``simulation.monte_carlo_runs`` > 0; otherwise it is not
+    contacted): a TCP connect, then a ``distributed.Client`` handshake, each within
+    ``timeout_s``, then closed.
+
+    Raises
+    ------
+    InputError
+        ``--scheduler ADDRESS: ...`` when the address is malformed or nothing answers there.
+    """
+    from urllib.parse import urlsplit
+
+    sim = sc["simulation"]
+    if address is None or not sim["enabled"] or sim["monte_carlo_runs"] == 0:
+        return
+    allowed = (
+        "the address of a running Dask scheduler, tcp://HOST:PORT (the 'dask scheduler' command "
+        "prints it), or no --scheduler for local worker processes"
+    )
+    text = address.strip()
+    parts = urlsplit(text if "://" in text else f"tcp://{text}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if parts.scheme in ("tcp", "tls"):
+        if not host or port is None:
+            raise InputError(
+                f"--scheduler {address!r}: not a HOST:PORT address; allowed: {allowed}"
+            )
+        import socket
+
+        try:
+            socket.create_connection((host, port), timeout=timeout_s).close()
+        except OSError as exc:
+            raise InputError(
+                f"--scheduler {address!r}: cannot reach {host}:{port} within {timeout_s:g} s "
+                f"({exc}); allowed: {allowed}"
+            ) from None
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError(
+            f"--scheduler {address!r}: needs the 'distributed' package (pip install distributed)"
+            f"; allowed: {allowed}"
+        ) from None
+    try:
+        Client(text, timeout=timeout_s).close()
+    except Exception as exc:  # any failure to connect is a bad address
+        raise InputError(
+            f"--scheduler {address!r}: no Dask scheduler answered within {timeout_s:g} s "
+            f"({type(exc).__name__}: {str(exc)[:100]}); allowed: {allowed}"
+        ) from None
+
+
 def _validate_before_work(sc: Scenario) -> None:
-    """Recipe names and parameters, and simulation choices, checked before any work starts."""
+    """Recipe names and parameters, the aircraft data, and simulation choices and size,
+    checked before any work starts (the Dask scheduler: ``check_scheduler``)."""
     from flightval.design.recipes import RECIPE_REFERENCES, validate_scenario_designs
 
     validate_scenario_designs(sc)
+    _validate_aircraft(sc)
     sim = sc["simulation"]
     n_designs = len(sc["design"])
     n_points = len(sc["envelope"]["vt_fps"]) * len(sc["envelope"]["alt_ft"])
@@ -229,6 +347,14 @@ def _validate_before_work(sc: Scenario) -> None:
         )
     if not sim["enabled"]:
         return
+    for key, what in (("models", "models to fly"), ("seeds", "seeds (one run each)")):
+        if not sim[key]:
+            raise sc.error(
+                f"simulation.{key}",
+                "empty list while the simulation is enabled (nothing would run)",
+                f"at least one of the {what}, or simulation.enabled = false",
+            )
+    _validate_sim_memory(sc)
     if not _flown_designs(sc):
         raise sc.error(
             "simulation.enabled",
@@ -268,6 +394,9 @@ def _trim_points(sc: Scenario, models: list[str], prog: _Progress) -> list[Point
         lins[name] = []
         for t in trims[name]:
             lins[name].append(model.linearize(t) if t.converged else None)
+            for w in getattr(t, "warnings", ()):
+                c = t.condition
+                prog.warn(f"{name} trim at vt {c.vt_fps:g} ft/s, alt {c.alt_ft:g} ft: {w}")
             step()
     points = []
     for i, cond in enumerate(conditions):
@@ -866,10 +995,11 @@ def run_scenario(
         Bad scenario content found before work starts, or no envelope point can be trimmed.
     """
     _validate_before_work(sc)
-    base = Path(log_dir if log_dir is not None else sc["output"]["log_dir"])
+    check_scheduler(sc, scheduler)
+    from flightval.paths import scenario_run_dir  # safe name, a new folder inside the base
+
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S.%fZ")
-    run_dir = base / f"{sc.name}-{stamp}"
-    run_dir.mkdir(parents=True, exist_ok=False)
+    run_dir = scenario_run_dir(sc, log_dir, stamp=stamp)
     failures: list[str] = []
     timings: dict[str, float] = {}
     models = list(dict.fromkeys(["casadi", *sc["envelope"]["models"], *sc["simulation"]["models"]]))
@@ -910,65 +1040,126 @@ def run_scenario(
                 sc, points, designs, checks, run_dir, workers, scheduler, prog, failures
             )
             timings["monte_carlo"] = time.perf_counter() - t0
+        verdicts = _collect_verdicts(checks, fq, sims, schedule_verdicts)
+        counted = (
+            {id(v) for c in checks for v in c.failed}
+            | {id(v) for f in fq for v in f.verdicts if v.fails_run}
+            | {id(v) for v in schedule_verdicts}
+        )
+        failures += [v.summary() for v in verdicts if v.fails_run and id(v) not in counted]
+        differences = model_differences(points, sims)
+        recipes = [spec["recipe"] for spec in sc["design"]]
+        design_summary: dict[str, dict[str, dict]] = {}
+        for di, recipe in enumerate(recipes):
+            key = recipe if recipes.count(recipe) == 1 else f"{recipe}#{di}"
+            design_summary[key] = {
+                points[pi].label: _design_summary(d) for (dj, pi), d in designs.items() if dj == di
+            }
+        results_path = run_dir / "results.json"
+        result = RunResult(
+            scenario=sc.name,
+            run_dir=run_dir,
+            passed=not failures,
+            failures=tuple(failures),
+            points=tuple(points),
+            designs=design_summary,
+            checks=tuple(checks),
+            schedules=tuple(schedules),
+            simulations=tuple(sims),
+            monte_carlo=mc,
+            report_path=None,
+            results_path=results_path,
+            timings_s=timings,
+            model_differences=tuple(differences),
+            flying_qualities=tuple(f.to_dict() for f in fq),
+            verdicts=tuple(verdicts),
+        )
+        report_path = None
+        if sc["output"]["report"] != "none":
+            kind = sc["output"]["report"]
+            report_path = run_dir / ("report.html" if kind == "html" else "report.md")
+            build_report(sc, result).write(report_path, kind=kind)
+        result = RunResult(**{**result.__dict__, "report_path": report_path})
+        results_path.write_text(json.dumps(to_jsonable(result.to_dict()), indent=1))
     except BaseException as exc:
-        _write_aborted(run_dir, sc, exc, failures)
+        # a signal (RunAborted, KeyboardInterrupt), bad input found late or a crash, in a stage
+        # or while writing the report: results.json marked aborted, the finished logs kept
+        _abort_results(run_dir, sc, exc, failures)
         raise
-    verdicts = _collect_verdicts(checks, fq, sims, schedule_verdicts)
-    counted = (
-        {id(v) for c in checks for v in c.failed}
-        | {id(v) for f in fq for v in f.verdicts if v.fails_run}
-        | {id(v) for v in schedule_verdicts}
-    )
-    failures += [v.summary() for v in verdicts if v.fails_run and id(v) not in counted]
-    differences = model_differences(points, sims)
-    recipes = [spec["recipe"] for spec in sc["design"]]
-    design_summary: dict[str, dict[str, dict]] = {}
-    for di, recipe in enumerate(recipes):
-        key = recipe if recipes.count(recipe) == 1 else f"{recipe}#{di}"
-        design_summary[key] = {
-            points[pi].label: _design_summary(d) for (dj, pi), d in designs.items() if dj == di
-        }
-    results_path = run_dir / "results.json"
-    result = RunResult(
-        scenario=sc.name,
-        run_dir=run_dir,
-        passed=not failures,
-        failures=tuple(failures),
-        points=tuple(points),
-        designs=design_summary,
-        checks=tuple(checks),
-        schedules=tuple(schedules),
-        simulations=tuple(sims),
-        monte_carlo=mc,
-        report_path=None,
-        results_path=results_path,
-        timings_s=timings,
-        model_differences=tuple(differences),
-        flying_qualities=tuple(f.to_dict() for f in fq),
-        verdicts=tuple(verdicts),
-    )
-    report_path = None
-    if sc["output"]["report"] != "none":
-        kind = sc["output"]["report"]
-        report_path = run_dir / ("report.html" if kind == "html" else "report.md")
-        build_report(sc, result).write(report_path, kind=kind)
-    result = RunResult(**{**result.__dict__, "report_path": report_path})
-    results_path.write_text(json.dumps(to_jsonable(result.to_dict()), indent=1))
     return result
 
 
+def _abort_results(run_dir: Path, sc: Scenario, exc: BaseException, failures: list[str]) -> None:
+    """``_write_aborted``, never masking the exception that stopped the run."""
+    try:
+        _write_aborted(run_dir, sc, exc, failures)
+    except Exception as err:  # the original exception goes on; say why no results.json
+        import sys
+
+        sys.stderr.write(f"flightval: could not write the aborted results.json: {err}\n")
+
+
+def _log_state(path: Path) -> str:
+    """'complete', 'interrupted' (finished early: an error event 'run aborted' closes it) or
+    'unfinished' (no summary/footer: salvage with ``flightval log recover``)."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            if reader.get_summary() is None:
+                return "unfinished"
+            for _, _, msg in reader.iter_messages(topics=["/events"]):
+                if b"run aborted" in msg.data:
+                    return "interrupted"
+    except Exception:  # any damage (McapError, zstd, truncation): not readable as is
+        return "unfinished"
+    return "complete"
+
+
 def _write_aborted(run_dir: Path, sc: Scenario, exc: BaseException, failures: list[str]) -> None:
-    """results.json of a run that stopped early (bad input found late, Ctrl-C, a crash): what
-    failed so far and the logs already finished, so that nothing done is lost."""
-    logs = sorted(str(p) for p in (run_dir / "logs").rglob("*.mcap")) if run_dir.exists() else []
+    """results.json of a run that stopped early (bad input found late, SIGINT/SIGTERM, a crash):
+    what failed so far and the logs already finished, so that nothing done is lost.
+
+    ``aborted`` is the signal's name ('SIGINT', 'SIGTERM') for a run stopped by a signal, else
+    'ExceptionType: message'. ``logs`` are the readable logs (``interrupted_logs`` among them:
+    runs cut short, closed with a 'run aborted' error event); ``unfinished_logs`` have no
+    footer (``flightval log recover``). The payload is also set on the exception
+    (``exc.results``, ``exc.run_dir``) for the CLI to print.
+    """
+    from flightval.abort import EXIT_CODES, abort_signal_name
+
+    signal_name = abort_signal_name(exc)
+    found = sorted((run_dir / "logs").rglob("*.mcap")) if run_dir.exists() else []
+    states = {str(p): _log_state(p) for p in found}
+    unfinished = [p for p, st in states.items() if st == "unfinished"]
     payload = {
         "scenario": sc.name,
         "passed": False,
-        "aborted": f"{type(exc).__name__}: {exc}",
-        "failures": failures,
-        "logs": logs,
+        "aborted": signal_name or f"{type(exc).__name__}: {exc}",
+        "exit_code": EXIT_CODES.get(signal_name) if signal_name else None,
+        "run_dir": str(run_dir),
+        "results": str(run_dir / "results.json"),
+        "failures": list(failures),
+        "logs": [p for p, st in states.items() if st != "unfinished"],
+        "interrupted_logs": [p for p, st in states.items() if st == "interrupted"],
+        "unfinished_logs": unfinished,
     }
-    (run_dir / "results.json").write_text(json.dumps(to_jsonable(payload), indent=1))
+    mc = getattr(exc, "monte_carlo", None)
+    if mc is not None:
+        payload["monte_carlo"] = mc
+    if unfinished:
+        payload["note"] = (
+            "unfinished logs have no footer; salvage their complete chunks with "
+            "`flightval log recover BROKEN.mcap -o FIXED.mcap`"
+        )
+    if run_dir.exists():
+        (run_dir / "results.json").write_text(json.dumps(to_jsonable(payload), indent=1))
+    try:
+        exc.results = payload  # type: ignore[attr-defined]
+        exc.run_dir = run_dir  # type: ignore[attr-defined]
+    except AttributeError:  # an exception type without attributes: the file is enough
+        pass
 
 
 def _design_summary(d) -> dict:

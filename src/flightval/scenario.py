@@ -39,6 +39,8 @@ class Key:
     positive : require > 0 (numbers)
     doc : one line for the README / --help
     check : extra validation; returns an error text or None
+    nonempty : (lists) at least one entry
+    unique : (lists) no entry twice
     """
 
     kind: str
@@ -49,6 +51,8 @@ class Key:
     positive: bool = False
     doc: str = ""
     check: Callable[[Any], str | None] | None = None
+    nonempty: bool = False
+    unique: bool = False
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,37 @@ def _origin_problem(values: list) -> str | None:
     return None
 
 
+def _scenario_name_problem(name: str) -> str | None:
+    from flightval.paths import ALLOWED_NAME, name_problem
+
+    problem = name_problem(name)
+    return f"{problem}; a scenario name is {ALLOWED_NAME}" if problem else None
+
+
+def _aircraft_problem(name: str) -> str | None:
+    from flightval.aircraft import bundled_aircraft, resolve_aircraft_dir
+
+    try:
+        resolve_aircraft_dir(name)
+    except InputError:
+        return (
+            f"{name!r} is not a folder and not a bundled aircraft (bundled: "
+            f"{', '.join(bundled_aircraft()) or 'none found'}; or a path to a folder of the "
+            "same format, relative to the working directory)"
+        )
+    return None
+
+
+#: Peak memory of one closed-loop run per controller sample [bytes], roughly: the run's
+#: ``SimResult`` arrays (``flightval.simulate.result``: t, 13 states, 4 outputs, 4 commands,
+#: 3 surfaces, 6 gust components, controller states, measurements and their noise,
+#: references and gains, about 48 float64 columns = 0.4 kB) held while its MCAP log is written
+#: and read back for the metrics (about 5.5 kB more; tracemalloc of pitch_rate_cas and
+#: lateral_ltr runs at 1 kHz).
+SIM_BYTES_PER_SAMPLE = 6000
+#: A run whose estimate (duration_s x controller_rate_hz x SIM_BYTES_PER_SAMPLE) is above this
+#: is refused before any work starts [bytes].
+SIM_MEMORY_LIMIT_BYTES = 4 * 1024**3
 _MODELS = tuple(MODEL_BACKENDS)
 _GUST_LEVELS = ("none", "light", "moderate", "severe")
 #: Requirement groups ``requirements.fail_on`` may name (docs/requirements.md).
@@ -93,22 +128,44 @@ SCHEMA = Table(
     {
         "scenario": Table(
             {
-                "name": Key("str", doc="scenario name (used in log and report names)"),
+                "name": Key(
+                    "str",
+                    doc="scenario name (used in log and report names)",
+                    check=_scenario_name_problem,
+                ),
                 "description": Key("str", default="", doc="one line shown in the report"),
             },
             required=True,
         ),
         "aircraft": Table(
             {
-                "name": Key("str", default="f16", doc="bundled aircraft or a data folder"),
+                "name": Key(
+                    "str",
+                    default="f16",
+                    doc="bundled aircraft or a data folder",
+                    check=_aircraft_problem,
+                ),
                 "xcg": Key("float", default=0.35, min=0.0, max=1.0, doc="c.g. [fraction cbar]"),
             }
         ),
         "envelope": Table(
             {
-                "vt_fps": Key("list[float]", min=100.0, max=1500.0, doc="true airspeeds [ft/s]"),
+                "vt_fps": Key(
+                    "list[float]",
+                    min=100.0,
+                    max=1500.0,
+                    nonempty=True,
+                    unique=True,
+                    doc="true airspeeds [ft/s]",
+                ),
                 "alt_ft": Key(
-                    "list[float]", default=[0.0], min=-1000.0, max=60000.0, doc="altitudes [ft]"
+                    "list[float]",
+                    default=[0.0],
+                    min=-1000.0,
+                    max=60000.0,
+                    nonempty=True,
+                    unique=True,
+                    doc="altitudes [ft]",
                 ),
                 "gamma_deg": Key(
                     "float", default=0.0, min=-30.0, max=30.0, doc="flight-path angle [deg]"
@@ -117,6 +174,8 @@ SCHEMA = Table(
                     "list[str]",
                     default=["casadi"],
                     choices=_MODELS,
+                    nonempty=True,
+                    unique=True,
                     doc="models trimmed and linearised at each point",
                 ),
             },
@@ -346,6 +405,7 @@ SCHEMA = Table(
                     default=[],
                     min=0.0,
                     max=1.0,
+                    unique=True,
                     doc="c.g. values, one schedule each [fraction cbar] (empty: aircraft.xcg)",
                 ),
                 "nonsquare_rule": Key(
@@ -359,20 +419,29 @@ SCHEMA = Table(
         "simulation": Table(
             {
                 "enabled": Key("bool", default=True, doc="run nonlinear simulations"),
-                "models": Key("list[str]", default=["casadi"], choices=_MODELS, doc="models flown"),
+                "models": Key(
+                    "list[str]",
+                    default=["casadi"],
+                    choices=_MODELS,
+                    unique=True,
+                    doc="models flown (at least one when enabled)",
+                ),
                 "duration_s": Key(
                     "float",
                     default=10.0,
                     positive=True,
                     max=3600.0,
-                    doc="simulated time per run [s]",
+                    doc="simulated time per run [s]; duration_s x controller_rate_hz samples x "
+                    f"~{SIM_BYTES_PER_SAMPLE / 1000:g} kB must stay within "
+                    f"{SIM_MEMORY_LIMIT_BYTES / 1024**3:g} GiB per run",
                 ),
                 "controller_rate_hz": Key(
                     "float",
                     default=100.0,
                     positive=True,
                     max=2000.0,
-                    doc="sample rate of the controller software [Hz]",
+                    doc="sample rate of the controller software [Hz] (sampled and held; the "
+                    "plant is integrated at 0.01 s or finer whatever this rate)",
                 ),
                 "gust": Key(
                     "str", default="none", choices=_GUST_LEVELS, doc="Dryden intensity level"
@@ -390,7 +459,13 @@ SCHEMA = Table(
                     min=0.0,
                     doc="overrides the standard's scale lengths when > 0 [ft]",
                 ),
-                "seeds": Key("list[int]", default=[0], min=0, doc="one run per seed and point"),
+                "seeds": Key(
+                    "list[int]",
+                    default=[0],
+                    min=0,
+                    unique=True,
+                    doc="one run per seed and point (at least one when enabled)",
+                ),
                 "sensor_noise": Key("bool", default=False, doc="add sensor noise"),
                 "monte_carlo_runs": Key(
                     "int", default=0, min=0, max=100000, doc="extra seeded runs per point (0: none)"
@@ -399,12 +474,14 @@ SCHEMA = Table(
                     "list[int]",
                     default=[],
                     min=0,
+                    unique=True,
                     doc="indices of envelope points to simulate (empty: all)",
                 ),
                 "designs": Key(
                     "list[int]",
                     default=[],
                     min=0,
+                    unique=True,
                     doc="indices of [[design]] entries flown together (empty: all controllers)",
                 ),
                 "scheduled": Key(
@@ -472,11 +549,13 @@ class Scenario:
     path : the file it was read from
     config : nested plain data, as in the file plus defaults
     text : the file's text (stored in every log)
+    overrides : the dotted keys set by ``--set`` (their errors say ``FILE (--set)``)
     """
 
     path: Path
     config: dict
     text: str
+    overrides: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -496,7 +575,12 @@ class Scenario:
         return locate_key(self.text, dotted_key)
 
     def error(self, dotted_key: str, problem: str, allowed: str) -> InputError:
-        """The one-line bad-input error for a key of this file (FILE:LINE: key ...; allowed)."""
+        """The one-line bad-input error for a key of this file (FILE:LINE: key ...; allowed),
+        ``FILE (--set): key ...`` when the key's value came from ``--set``."""
+        if _overridden(dotted_key, self.overrides):
+            return InputError(
+                f"{self.path} (--set): key '{dotted_key}': {problem}; allowed: {allowed}"
+            )
         return _fail(self.path, self.text, dotted_key, problem, allowed)
 
 
@@ -526,40 +610,87 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
     for dotted, value in (overrides or {}).items():
-        _set_dotted(raw, dotted, value)
+        _set_dotted(raw, dotted, value, path)
     try:
         config = _validate_table(SCHEMA, raw, "", path, text)
     except InputError as exc:
         message = str(exc)
-        for dotted in overrides or {}:
-            if f"key '{dotted}'" in message:
-                where = re.escape(str(path)) + r"(:\d+)?: "
-                raise InputError(re.sub(where, f"{path} (--set): ", message, count=1)) from None
+        named = re.search(r": key '([^']*)'", message)
+        if named and _overridden(named.group(1), tuple(overrides or {})):
+            where = re.escape(str(path)) + r"(:\d+)?: "
+            raise InputError(re.sub(where, f"{path} (--set): ", message, count=1)) from None
         raise
-    return Scenario(path=path, config=config, text=text)
+    return Scenario(path=path, config=config, text=text, overrides=tuple(overrides or {}))
 
 
-def _set_dotted(data: dict, dotted: str, value: Any) -> None:
+def _overridden(dotted: str, overrides: tuple[str, ...]) -> bool:
+    """Whether the value of key ``dotted`` came from one of the ``--set`` keys: the key itself,
+    a key inside a value set (``simulation.command[0].kind`` of ``simulation.command``), or
+    the table a set key was aimed into (``simulation.foo`` of ``simulation.foo.x``)."""
+    for o in overrides:
+        if o == dotted or o.startswith((f"{dotted}.", f"{dotted}[")):
+            return True
+        if dotted.startswith((f"{o}.", f"{o}[")):
+            return True
+    return False
+
+
+def _set_dotted(data: dict, dotted: str, value: Any, path: Path | None = None) -> None:
     """Set ``a.b.c`` (tables) or ``design[0].params.gains`` (an entry of an array of tables).
 
     Raises
     ------
     InputError
-        When an index names an entry the array of tables does not have.
+        ``FILE (--set): key ...`` when an index names an entry the array of tables does not
+        have, or a part of the key is a value (``simulation.duration_s.x``) or an array of
+        tables without an index (``design.recipe``) rather than a table.
     """
+
+    def bad(problem: str, allowed: str) -> InputError:
+        where = f"{path} (--set)" if path is not None else "--set"
+        return InputError(f"{where}: key '{dotted}': {problem}; allowed: {allowed}")
+
     *parents, last = dotted.split(".")
+    spec: Key | Table | None = SCHEMA
+    done: list[str] = []
     for part in parents:
         m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]", part)
+        name = part if m is None else m.group(1)
+        prefix = ".".join([*done, name])
+        spec = spec.keys.get(name) if isinstance(spec, Table) and not spec.free else None
+        if isinstance(spec, Key):
+            raise bad(
+                f"'{prefix}' is a {spec.kind} value, not a table of keys",
+                f"--set {prefix}=VALUE with VALUE {_describe(spec)}",
+            )
         if m is None:
-            data = data.setdefault(part, {})
+            if name not in data and isinstance(spec, Table) and spec.many:
+                data[name] = []
+            current = data.setdefault(name, {})
+            if isinstance(current, list) and all(isinstance(e, dict) for e in current):
+                n = len(current)
+                raise bad(
+                    f"'{prefix}' is an array of tables [[{prefix}]]; an entry needs an index",
+                    f"{name}[0]..{name}[{n - 1}]" if n else f"no [[{prefix}]] entries exist",
+                )
+            if not isinstance(current, dict):
+                raise bad(f"'{prefix}' is {current!r}, not a table", f"--set {prefix}=VALUE")
+            data = current
+            done.append(name)
             continue
-        name, index = m.group(1), int(m.group(2))
+        index = int(m.group(2))
         entries = data.get(name)
         if not isinstance(entries, list) or index >= len(entries):
             n = len(entries) if isinstance(entries, list) else 0
             allowed = f"{name}[0]..{name}[{n - 1}]" if n else f"no [[{name}]] entries exist"
-            raise InputError(f"--set {dotted}: no entry {part}; allowed: {allowed}")
+            raise bad(f"no entry {part}", allowed)
+        if not isinstance(entries[index], dict):
+            raise bad(
+                f"'{prefix}[{index}]' is {entries[index]!r}, not a table",
+                f"--set {prefix}=[...]",
+            )
         data = entries[index]
+        done.append(part)
     data[last] = value
 
 
@@ -616,6 +747,7 @@ def _describe(spec: Key) -> str:
         )
         hi = "inf)" if spec.max is None else f"{spec.max:g}]"
         parts.append(f"in {lo}, {hi}")
+    parts += [w for w, on in (("non-empty", spec.nonempty), ("unique", spec.unique)) if on]
     if spec.doc:
         parts.append(f"({spec.doc})")
     return " ".join(parts)
@@ -632,6 +764,12 @@ def _validate_value(spec: Key, value: Any, dotted: str, path: Path, text: str) -
         if not isinstance(value, list):
             raise bad(f"expected a list of {item_kind}, got {value!r}")
         checked = [_scalar(item_kind, v, bad) for v in value]
+        if spec.nonempty and not checked:
+            raise bad("empty list (nothing would run)")
+        if spec.unique:
+            repeated = [v for i, v in enumerate(checked) if v in checked[:i]]
+            if repeated:
+                raise bad(f"{repeated[0]!r} given more than once in {value!r}")
     else:
         checked = _scalar(spec.kind, value, bad)
     for v in checked if isinstance(checked, list) else [checked]:
@@ -695,8 +833,12 @@ def locate_key(text: str, dotted: str) -> int | None:
                 index = counts.get(name, -1) + 1
                 counts[name] = index
                 table = [*names, f"#{index}"]
-            else:
-                table = names
+            else:  # [a.b] after [[a]] is a sub-table of the last entry of a
+                table = []
+                for i, part in enumerate(names):
+                    table.append(part)
+                    if i < len(names) - 1 and ".".join(names[: i + 1]) in counts:
+                        table.append(f"#{counts['.'.join(names[: i + 1])]}")
             path = table
         else:
             assign = _ASSIGN.match(line)
@@ -730,6 +872,7 @@ def schema_markdown(spec: Table = SCHEMA, prefix: str = "") -> str:
         allowed = " \\| ".join(map(str, sub.choices)) if sub.choices else sub.kind
         limits = [f">= {sub.min:g}" if sub.min is not None else "", "> 0" if sub.positive else "",
                   f"<= {sub.max:g}" if sub.max is not None else ""]  # fmt: skip
+        limits += ["non-empty" if sub.nonempty else "", "unique" if sub.unique else ""]
         allowed = " ".join([allowed, *(x for x in limits if x)])
         rows.append(f"| `{dotted}` | {allowed} | {default} | {sub.doc} |")
     return "\n".join(rows)

@@ -97,6 +97,8 @@ class TrimResult:
     xdot : state derivative at the solution, shape (13,)
     y : model outputs at the solution, shape (4,): nz [g], ny [g], qbar [lbf/ft^2], mach [-]
     iterations : solver iterations used
+    warnings : trim values outside the range of the aircraft's data tables (extrapolated), one
+        line each; the numbers are unchanged
     """
 
     converged: bool
@@ -109,6 +111,7 @@ class TrimResult:
     xdot: np.ndarray = field(default_factory=lambda: np.zeros(len(STATE_NAMES)))
     y: np.ndarray = field(default_factory=lambda: np.full(len(OUTPUT_NAMES), np.nan))
     iterations: int = 0
+    warnings: tuple[str, ...] = ()
 
     @property
     def state(self) -> dict[str, float]:
@@ -133,6 +136,7 @@ class TrimResult:
             "outputs": {n: finite_or_none(v) for n, v in zip(OUTPUT_NAMES, self.y, strict=True)},
             "output_units": dict(OUTPUT_UNITS),
             "iterations": int(self.iterations),
+            "warnings": list(self.warnings),
         }
 
 
@@ -144,6 +148,53 @@ COST_WEIGHTS: tuple[float, ...] = (1.0, 100.0, 100.0, 10.0, 10.0, 10.0)
 FREE_NAMES: tuple[str, ...] = ("throttle", "elevator", "aileron", "rudder", "alpha", "beta")
 FREE_UNITS: tuple[str, ...] = ("fraction", "deg", "deg", "deg", "rad", "rad")
 _RESIDUAL_STATE_INDEX = (0, 1, 2, 6, 7, 8)
+#: Breakpoint names of the aircraft tables -> (what, unit, its value at a trim from x, u, y).
+_TABLE_AXES = {
+    "mach": ("Mach", "", lambda x, u, y: y[3]),
+    "alt_ft": ("altitude", " ft", lambda x, u, y: x[11]),
+    "alpha_deg": ("alpha", " deg", lambda x, u, y: math.degrees(x[1])),
+    "beta_deg": ("beta", " deg", lambda x, u, y: math.degrees(x[2])),
+    "el_deg": ("elevator", " deg", lambda x, u, y: u[1]),
+}
+
+
+def data_range_warnings(tables, x, u, y) -> tuple[str, ...]:
+    """Warnings for trim values beyond the breakpoints of the aircraft's data tables.
+
+    The model extrapolates its tables linearly (``aircraft/f16/PROVENANCE.md``), so a trim there
+    (e.g. Mach above the thrust tables' last Mach 1.0, altitude above 50,000 ft) rests on no
+    data. The trim itself is not changed.
+
+    Parameters
+    ----------
+    tables : {name: table} with ``row_name``, ``rows``, ``col_name``, ``cols``
+        (``CasadiF16.tables``)
+    x, u, y : state, controls and outputs of the trim (``conventions`` order and units)
+    """
+    edges: dict[tuple[str, str, float], list[str]] = {}
+    for name, table in tables.items():
+        for axis, grid in ((table.row_name, table.rows), (table.col_name, table.cols)):
+            if axis not in _TABLE_AXES:
+                continue
+            try:
+                lo, hi = min(float(g) for g in grid), max(float(g) for g in grid)
+                value = float(_TABLE_AXES[axis][2](x, u, y))
+            except (TypeError, ValueError, IndexError):
+                continue
+            if not math.isfinite(value):
+                continue
+            if value > hi + 1e-9 * max(1.0, abs(hi)):
+                edges.setdefault((axis, "above the last", hi), []).append(name)
+            elif value < lo - 1e-9 * max(1.0, abs(lo)):
+                edges.setdefault((axis, "below the first", lo), []).append(name)
+    out = []
+    for (axis, side, edge), names in edges.items():
+        what, unit, get = _TABLE_AXES[axis]
+        out.append(
+            f"{what} {float(get(x, u, y)):.6g}{unit} is {side} {what} breakpoint {edge:g}{unit} "
+            f"of the table(s) {', '.join(names)}: the data are extrapolated linearly there"
+        )
+    return tuple(out)
 
 
 def validate_condition(condition: FlightCondition) -> None:
@@ -373,9 +424,11 @@ class CasadiTrimmer:
         converged = bool(np.max(np.abs(r)) < self.tol)
         _, _, x, xdot, y = (np.asarray(v).ravel() + 0.0 for v in f(z, par))  # + 0.0: no -0.0
         message = "" if converged else self._failure_message(condition, z, r, lo, hi)
+        warnings = data_range_warnings(getattr(self.model, "tables", {}), x, z[:4], y)
         return TrimResult(
             converged=converged, cost=float(r @ r), x=x, u=z[:4].copy(), condition=condition,
             model=self.name, message=message, xdot=xdot, y=y, iterations=total_iter,
+            warnings=warnings,
         )  # fmt: skip
 
     def _failure_message(self, condition, z, r, lo, hi) -> str:

@@ -19,10 +19,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.set_defaults(handler=_info)
 
     rec = sub.add_parser(
-        "recover", help="salvage every complete chunk of a truncated log into a new file"
+        "recover",
+        help="salvage every complete chunk of a truncated log into a new file",
+        description="Salvage every complete chunk of a truncated or damaged log into a new, "
+        "finished MCAP file. The input is never written: FIXED must not be the input (or a "
+        "hard or symbolic link to it), an existing FIXED is replaced only with --force, and "
+        "FIXED is written to a temporary file in its folder and renamed into place. Exit 0 "
+        "done, 2 bad input.",
     )
     rec.add_argument("broken", metavar="BROKEN.mcap", help="the truncated or damaged log")
     rec.add_argument("-o", "--output", required=True, metavar="FIXED.mcap", help="file to write")
+    rec.add_argument(
+        "--force", action="store_true", help="replace FIXED.mcap when it exists (never the input)"
+    )
     add_json_flag(rec)
     rec.set_defaults(handler=_recover)
 
@@ -56,7 +65,7 @@ def _info(args: argparse.Namespace) -> int:
 def _recover(args: argparse.Namespace) -> int:
     from flightval.flightlog import recover
 
-    report = recover(args.broken, args.output)
+    report = recover(args.broken, args.output, force=args.force)
 
     def human() -> str:
         last = "-" if report.last_time_s is None else f"{report.last_time_s:.6g} s"

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
-from flightval.cli.common import add_json_flag, emit
+from flightval.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_json_flag, emit
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -15,7 +16,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Read run logs (files or folders of *.mcap), compute tracking metrics per commanded "
             "channel, gust response of alpha, q and nz, surface saturation time and departures; "
-            "print a table; with --plot write time histories and an overlay of the logs."
+            "print a table; with --plot write time histories and an overlay of the logs. A log "
+            "that cannot be read (truncated, damaged) is listed with the reason and the hint "
+            "`flightval log recover BAD -o FIXED` (JSON: bad_logs) and the others are replayed. "
+            "Exit status: 0 every log was read, 1 some logs could not be read, 2 bad input "
+            "(no logs, or none can be read)."
         ),
     )
     p.add_argument("logs", nargs="+", metavar="LOG", help="MCAP log files or folders of them")
@@ -52,5 +57,7 @@ def _replay(args: argparse.Namespace) -> int:
     from flightval.replay import replay
 
     summary = replay(args.logs, plot_dir=args.plot, surface_limits_deg=_parse_limits(args.limits))
+    for bad in summary.bad_logs:
+        sys.stderr.write(f"flightval replay: cannot read {bad.path}: {bad.error}; {bad.hint}\n")
     emit(args, summary, summary.tables)
-    return 0
+    return EXIT_CHECK_FAILED if summary.bad_logs else EXIT_OK

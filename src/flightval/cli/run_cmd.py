@@ -3,11 +3,28 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import tomllib
 
+from flightval.abort import HANDLED_SIGNALS
 from flightval.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_json_flag, emit
 from flightval.errors import InputError
+
+RUN_EPILOG = """\
+exit status:
+  0    every check passed
+  1    a check failed (results.json and the JSON say which)
+  2    bad input (one line naming the file, key and allowed values)
+  130  stopped by SIGINT (Ctrl-C)
+  143  stopped by SIGTERM (timeout, CI, container stop)
+
+On SIGINT or SIGTERM the run stops within seconds: queued Monte Carlo runs are cancelled and
+the worker processes stopped, logs being written are finished (closed with a 'run aborted'
+error event), and results.json is written with "aborted": "SIGINT" or "SIGTERM", the failures
+so far and the logs kept; with --json that object is the one JSON object on stdout. A log
+left without footer is listed under unfinished_logs: `flightval log recover` salvages it.
+"""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -17,10 +34,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="run a scenario end to end (trim, design, checks, schedule, simulation, logs)",
         description="Run everything a scenario file asks for and write a report folder "
         "<log_dir>/<scenario>-<time>/ with report.html, results.json, figures and MCAP logs.",
+        epilog=RUN_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="scenario TOML file (see scenarios/)")
     p.add_argument("--workers", type=int, default=1, help="processes for schedule/Monte Carlo")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="Dask scheduler address, tcp://HOST:PORT, for the Monte Carlo runs; contacted "
+        "(5 s timeout) before any work starts when the scenario has simulation enabled and "
+        "monte_carlo_runs > 0 (unreachable: exit 2), not contacted or used otherwise",
+    )
     p.add_argument("--log-dir", default=None, help="overrides the scenario's output.log_dir")
     p.add_argument(
         "--set",
@@ -49,6 +74,19 @@ def parse_overrides(items: list[str]) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
+    # first, before the heavy imports: SIGINT / SIGTERM raise RunAborted from here on
+    from flightval.abort import RunAborted, install_abort_handlers
+
+    restore = install_abort_handlers()
+    try:
+        return _run_scenario_file(args)
+    except RunAborted as exc:
+        return _report_aborted(args, exc)
+    finally:
+        restore()
+
+
+def _run_scenario_file(args: argparse.Namespace) -> int:
     from flightval.run import run_scenario, terminal_summary
     from flightval.scenario import load_scenario
 
@@ -62,8 +100,43 @@ def _run(args: argparse.Namespace) -> int:
         log_dir=args.log_dir,
         progress=not args.no_progress,
     )
+    # the run is complete (results.json written): a late signal no longer aborts it, so that
+    # stdout gets the one JSON object of the finished run
+    for sig in HANDLED_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     summary = terminal_summary(result)
     if args.json:
         sys.stderr.write(summary + "\n")
     emit(args, result.to_dict(), summary)
     return EXIT_OK if result.passed else EXIT_CHECK_FAILED
+
+
+def _report_aborted(args: argparse.Namespace, exc) -> int:
+    """The aborted results (results.json's payload; a stub when no run folder was made yet) as
+    the one JSON object with ``--json``, a short text otherwise; the signal's exit status."""
+    payload = exc.results
+    if payload is None:  # stopped before the run folder existed (start-up, scenario checks)
+        payload = {
+            "scenario": None,
+            "passed": False,
+            "aborted": exc.signal_name,
+            "exit_code": exc.exit_code,
+            "run_dir": None,
+            "results": None,
+            "failures": [],
+            "logs": [],
+        }
+    lines = [f"flightval: run aborted by {exc.signal_name}"]
+    if payload.get("results"):
+        lines.append(f"results: {payload['results']} (marked aborted)")
+    lines.append(f"logs kept: {len(payload.get('logs', []))}")
+    for key in ("interrupted_logs", "unfinished_logs"):
+        for path in payload.get(key, []):
+            lines.append(f"{key.replace('_', ' ')[:-1]}: {path}")
+    if payload.get("note"):
+        lines.append(payload["note"])
+    text = "\n".join(lines)
+    if args.json:
+        sys.stderr.write(text + "\n")
+    emit(args, payload, text)
+    return exc.exit_code

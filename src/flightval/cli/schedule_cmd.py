@@ -51,10 +51,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--out",
         metavar="DIR",
         default=None,
-        help="folder for plots and JSON (default: <output.log_dir>/schedule_<scenario name>)",
+        help="new or empty folder for plots and JSON (default: a new folder "
+        "<output.log_dir>/schedule_<scenario name>-<UTC time>)",
     )
     add_json_flag(p)
     p.set_defaults(handler=run)
+
+
+def _new_out_dir(text: str) -> Path:
+    """``--out DIR``: created when missing; refused when it is a file or holds files (an
+    earlier result is never overwritten)."""
+    from flightval.errors import InputError
+    from flightval.paths import ensure_writable_dir
+
+    out = Path(text)
+    allowed = "a new or empty folder (or leave --out out: a new stamped folder each run)"
+    if out.is_dir() and any(out.iterdir()):
+        raise InputError(f"--out {text}: the folder is not empty; allowed: {allowed}")
+    try:
+        return ensure_writable_dir(out)
+    except ValueError as exc:
+        raise InputError(f"--out {text}: {exc}; allowed: {allowed}") from None
 
 
 def _human(results: list, out_dir: Path) -> str:
@@ -131,9 +148,11 @@ def run(args: argparse.Namespace) -> int:
             "scheduled = true"
         )
     if args.out is not None:
-        out_dir = Path(args.out)
-    else:
-        out_dir = Path(scenario.config["output"]["log_dir"]) / f"schedule_{scenario.name}"
+        out_dir = _new_out_dir(args.out)
+    else:  # a new stamped folder each time: never over an earlier result
+        from flightval.paths import scenario_run_dir
+
+        out_dir = scenario_run_dir(scenario, prefix="schedule_")
 
     def progress(msg: str) -> None:
         sys.stderr.write(f"flightval schedule: {msg}\n")

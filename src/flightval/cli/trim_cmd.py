@@ -119,7 +119,10 @@ def _trim(args: argparse.Namespace):
         pull_up_rate_rps=math.radians(args.pull_up_rate),
         allow_throttle_above_one=args.allow_throttle_above_one,
     )
-    return model, model.trim(condition)
+    trim = model.trim(condition)
+    for warning in trim.warnings:  # beyond the data tables: visible, numbers unchanged
+        sys.stderr.write(f"flightval: warning: {warning}\n")
+    return model, trim
 
 
 def _failed(args: argparse.Namespace, trim) -> int:

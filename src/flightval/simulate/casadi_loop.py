@@ -8,7 +8,9 @@ One controller period (step k, t_k = k dt):
    data given as function *inputs*): v = [meas - y_trim; r_k - r_trim], u = C xc + D v,
    xc+ = A xc + B v;
 3. commands = u_trim + S_cmd u, position-limited; first-order actuators with rate limits and the
-   plant integrated together by RK4 (``plant_substeps`` per period), gust held over the period;
+   plant integrated together by RK4 (``plant_substeps`` per period, by default enough for a
+   plant step of at most 0.01 s whatever the controller's rate), commands and gust held over
+   the period (zero-order hold);
 4. departure check on (x_k, outputs_k) and on the new state: once departed, the whole loop
    state is frozen (no NaN can spread) and the reason code kept.
 
@@ -115,10 +117,111 @@ def _kron_col(a: ca.SX, b: ca.SX) -> ca.SX:
 
 
 def build_step(f16: ca.Function, d: LoopDims) -> ca.Function:
-    """The one-period step function (carry, seq, par) -> (carry_next, log)."""
+    """The one-period step function (carry, seq, par) -> (carry_next, log).
+
+    One plant step per period: a single SX function (RK4 inlined). Several plant steps per
+    period (``d.substeps`` > 1): the RK4 substep is its own function, called ``substeps`` times
+    with the controller's commands and the gust held (zero-order hold), so that the compiled
+    code (and its build time) does not grow with the number of substeps.
+    """
+    if d.substeps == 1:
+        return _step_function(f16, d)
+    return _held_step_function(f16, d)
+
+
+def _rk4_substep(f16: ca.Function) -> ca.Function:
+    """One RK4 step of plant + actuators: ([x; dl], [thr_c; dc; gust; xcg; omega; rate; h])."""
+    xs = ca.SX.sym("xs", 16)
+    q = ca.SX.sym("q", 16)
+    thr_c, dc, gust, xcg, omega, rate, h = (
+        q[0],
+        q[1:4],
+        q[4:10],
+        q[10],
+        q[11],
+        q[12:15],
+        q[15],
+    )
+
+    def rhs(xx, dd):
+        xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg)
+        return xd, ca.fmin(ca.fmax(omega * (dc - dd), -rate), rate)
+
+    xn, dn = xs[0:13], xs[13:16]
+    k1x, k1d = rhs(xn, dn)
+    k2x, k2d = rhs(xn + h / 2 * k1x, dn + h / 2 * k1d)
+    k3x, k3d = rhs(xn + h / 2 * k2x, dn + h / 2 * k2d)
+    k4x, k4d = rhs(xn + h * k3x, dn + h * k3d)
+    xn = xn + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+    dn = dn + h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
+    out = ca.cse(ca.vertcat(xn, dn))
+    return ca.Function("cl_rk4", [xs, q], [out], ["xs", "q"], ["xs_next"])
+
+
+def _held_step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
+    """The step with ``d.substeps`` RK4 plant steps per controller period (MX composition of
+    the controller part, the substep function and the departure/logging part)."""
     z = ca.SX.sym("z", d.n_carry)
     s = ca.SX.sym("s", d.n_seq)
     p = ca.SX.sym("p", d.n_par)
+    xe = ca.SX.sym("xe", 16)
+    held: dict = {}
+
+    def plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0):
+        held["xs"] = ca.vertcat(x, dl)
+        held["q"] = ca.vertcat(thr_c, dc, gust, xcg, omega, rate, dt / d.substeps)
+        return xe[0:13], xe[13:16]
+
+    z_next, log = _step_exprs(f16, d, z, s, p, plant)
+    pre = ca.Function("cl_pre", [z, s, p], [held["xs"], held["q"]])
+    post = ca.Function("cl_post", [z, s, p, xe], [z_next, log])
+    sub = _rk4_substep(f16)
+    Z = ca.MX.sym("z", d.n_carry)
+    S = ca.MX.sym("s", d.n_seq)
+    P = ca.MX.sym("p", d.n_par)
+    xs, q = pre(Z, S, P)
+    for _ in range(d.substeps):
+        xs = sub(xs, q)
+    zn, lg = post(Z, S, P, xs)
+    return ca.Function("cl_step", [Z, S, P], [zn, lg], ["z", "s", "p"], ["z_next", "log"])
+
+
+def _step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
+    """The step as one SX function, RK4 (``d.substeps`` steps) inlined."""
+    z = ca.SX.sym("z", d.n_carry)
+    s = ca.SX.sym("s", d.n_seq)
+    p = ca.SX.sym("p", d.n_par)
+
+    def plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0):
+        h = dt / d.substeps
+
+        def rhs(xx, dd):
+            xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg)
+            return xd, ca.fmin(ca.fmax(omega * (dc - dd), -rate), rate)
+
+        xn, dn = x, dl
+        for j in range(d.substeps):
+            if j == 0 and not d.throttle_commanded:
+                # same arguments as the output evaluation at t_k: reuse it
+                k1x, k1d = xdot0, ca.fmin(ca.fmax(omega * (dc - dn), -rate), rate)
+            else:
+                k1x, k1d = rhs(xn, dn)
+            k2x, k2d = rhs(xn + h / 2 * k1x, dn + h / 2 * k1d)
+            k3x, k3d = rhs(xn + h / 2 * k2x, dn + h / 2 * k2d)
+            k4x, k4d = rhs(xn + h * k3x, dn + h * k3d)
+            xn = xn + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+            dn = dn + h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
+        return xn, dn
+
+    z_next, log = _step_exprs(f16, d, z, s, p, plant)
+    # the output evaluation at t_k and the first RK4 stage share everything but the throttle
+    z_next, log = ca.cse([z_next, log])
+    return ca.Function("cl_step", [z, s, p], [z_next, log], ["z", "s", "p"], ["z_next", "log"])
+
+
+def _step_exprs(f16: ca.Function, d: LoopDims, z, s, p, plant) -> tuple[ca.SX, ca.SX]:
+    """(carry_next, log) of one period as SX expressions of (z, s, p); ``plant(x, dl, thr_c,
+    dc, gust, xcg, omega, rate, dt, xdot0) -> (x_next, dl_next)`` integrates the period."""
     nm, nr, nc, nu = d.nm, d.nr, d.nc, d.nuc
 
     def take(vec, start, n):
@@ -186,25 +289,8 @@ def build_step(f16: ca.Function, d: LoopDims) -> ca.Function:
     thr_c = ca.fmin(ca.fmax(u_cmd[0], 0.0), 1.0) if d.throttle_commanded else thr
     dc = ca.fmin(ca.fmax(u_cmd[1:4], -lim), lim)
 
-    # plant + actuators, RK4
-    h = dt / d.substeps
-
-    def rhs(xx, dd):
-        xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg)
-        return xd, ca.fmin(ca.fmax(omega * (dc - dd), -rate), rate)
-
-    xn, dn = x, dl
-    for j in range(d.substeps):
-        if j == 0 and not d.throttle_commanded:
-            # same arguments as the output evaluation at t_k: reuse it
-            k1x, k1d = xdot0, ca.fmin(ca.fmax(omega * (dc - dn), -rate), rate)
-        else:
-            k1x, k1d = rhs(xn, dn)
-        k2x, k2d = rhs(xn + h / 2 * k1x, dn + h / 2 * k1d)
-        k3x, k3d = rhs(xn + h / 2 * k2x, dn + h / 2 * k2d)
-        k4x, k4d = rhs(xn + h * k3x, dn + h * k3d)
-        xn = xn + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
-        dn = dn + h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
+    # plant + actuators, RK4 over the period (commands and gust held)
+    xn, dn = plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0)
 
     # departure
     def finite(vec):
@@ -232,9 +318,7 @@ def build_step(f16: ca.Function, d: LoopDims) -> ca.Function:
     z_keep = ca.vertcat(x, dl, thr, xc, buf, dep_now, code_now)
     z_next = ca.if_else(dep_now > 0.5, z_keep, z_new)
     log = ca.vertcat(x, yout, thr_c, dc, dl, xc, meas, gains, dep_now, code_now)
-    # the output evaluation at t_k and the first RK4 stage share everything but the throttle
-    z_next, log = ca.cse([z_next, log])
-    return ca.Function("cl_step", [z, s, p], [z_next, log], ["z", "s", "p"], ["z_next", "log"])
+    return z_next, log
 
 
 _JIT_DIR: list[str] = []
@@ -256,6 +340,73 @@ def _jit_dir() -> str:
 
 def _jit_available(compiler: str) -> bool:
     return shutil.which(compiler) is not None
+
+
+JIT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math")
+_JIT_COUNT: list[int] = [0]
+
+
+def _stop_process_group(proc) -> None:
+    """SIGTERM the compiler's process group (gcc removes its temporary files), SIGKILL it
+    after 1 s."""
+    import os
+    import signal
+    import subprocess
+
+    for sig, wait_s in ((signal.SIGTERM, 1.0), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(wait_s)
+            break
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def compile_function(fn: ca.Function, compiler: str = "gcc") -> ca.Function:
+    """``fn`` compiled to a shared library (CasADi C code generation + the C compiler) and
+    loaded back as an external Function: what CasADi's ``jit`` option does, but with the
+    compiler run as a child process that this (Python) thread waits for.
+
+    CasADi's shell JIT runs the compiler through ``system()``, which ignores SIGINT in the
+    caller while the compiler runs: a SIGINT sent to the process was lost, and a terminal
+    Ctrl-C (which kills the compiler too) came back as a "compilation failed" error. Here a
+    signal's exception is raised while waiting, the compiler is killed and the exception goes
+    on (no fallback to the virtual machine on an interrupt).
+
+    Raises RuntimeError when the compiler fails.
+    """
+    import subprocess
+
+    jdir = _jit_dir()
+    _JIT_COUNT[0] += 1
+    base = f"{fn.name()}_{_JIT_COUNT[0]}"
+    gen = ca.CodeGenerator(f"{base}.c")
+    gen.add(fn)
+    gen.generate(jdir)
+    src, lib = f"{jdir}{base}.c", f"{jdir}{base}.so"
+    cmd = [compiler, *JIT_FLAGS, "-fPIC", "-shared", src, "-o", lib, "-lm"]
+    # own process group: stopped here, as a whole (driver, cc1, as), on an interrupt
+    proc = subprocess.Popen(
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    try:
+        out, _ = proc.communicate()
+    except BaseException:  # a signal (RunAborted, KeyboardInterrupt): stop the compiler too
+        _stop_process_group(proc)
+        raise
+    if proc.returncode != 0:
+        first = (out or b"").decode(errors="replace").strip().splitlines()
+        raise RuntimeError(
+            f"{compiler} exited with status {proc.returncode}" + (f": {first[0]}" if first else "")
+        )
+    return ca.external(fn.name(), lib)
 
 
 def _notice(msg: str) -> None:
@@ -293,31 +444,18 @@ class CompiledLoop:
             want_jit = False
         self.jit = False
         fn = None
+        plain = ca.Function("cl_chunk", [Z, S, P], [zs[:, -1], logs])
         if want_jit:
-            jdir = _jit_dir()
-            opts = {
-                "jit": True,
-                "compiler": "shell",
-                "jit_cleanup": False,
-                "jit_options": {
-                    "compiler": compiler,
-                    "flags": ["-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math"],
-                    "verbose": False,
-                    "directory": jdir,
-                    # the private directory is removed at exit; CasADi must not race for it
-                    "cleanup": False,
-                },
-            }
             try:
-                fn = ca.Function("cl_chunk_jit", [Z, S, P], [zs[:, -1], logs], opts)
+                fn = compile_function(plain, compiler)
                 self.jit = True
-            except RuntimeError as exc:
+            except (RuntimeError, OSError) as exc:
                 _notice(
                     f"JIT compilation with {compiler!r} failed ({str(exc).splitlines()[0]}); "
                     "running in CasADi's virtual machine"
                 )
         if fn is None:
-            fn = ca.Function("cl_chunk", [Z, S, P], [zs[:, -1], logs])
+            fn = plain
         self.function = fn
         self.build_time_s = time.perf_counter() - t0
 

@@ -109,28 +109,47 @@ class SimConfig:
     ----------
     duration_s : run length [s]
     dt_s : controller sample period [s] (logs are sampled at this rate)
-    plant_substeps : RK4 plant steps per controller period (plant step = dt_s / substeps)
+    plant_substeps : RK4 plant steps per controller period (plant step = dt_s / substeps);
+        None (default): ``ceil(dt_s / max_plant_step_s)``, so that the physics does not depend
+        on the controller's rate (one step at the default 100 Hz, ten at 10 Hz)
     discretisation : 'zoh' (exact) or 'tustin' for the controller
     actuators, sensors, limits : see their classes
     jit : compile the loop to C (None: when a compiler is found)
     compiler : C compiler executable for CasADi's JIT
-    jsbsim_substeps : JSBSim integration steps per controller period
+    jsbsim_substeps : JSBSim integration steps per controller period; None (default): as
+        ``plant_substeps``'s default
+    max_plant_step_s : largest plant integration step of the automatic substep counts [s]
+
+    Between its samples the controller's commands (and the gust sample) are held (zero-order
+    hold) while the plant is integrated at its own step. The substep counts are resolved when
+    the config is built: ``dataclasses.replace(cfg, dt_s=...)`` keeps the old counts unless
+    ``plant_substeps=None, jsbsim_substeps=None`` is passed too.
     """
 
     duration_s: float = 10.0
     dt_s: float = 0.01
-    plant_substeps: int = 1
+    plant_substeps: int | None = None
     discretisation: str = "zoh"
     actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
     sensors: SensorSpec = field(default_factory=SensorSpec)
     limits: DepartureLimits = field(default_factory=DepartureLimits)
     jit: bool | None = None
     compiler: str = "gcc"
-    jsbsim_substeps: int = 1
+    jsbsim_substeps: int | None = None
+    max_plant_step_s: float = 0.01
 
     def __post_init__(self) -> None:
         if not (self.dt_s > 0 and math.isfinite(self.dt_s)):
             raise InputError(f"simulation dt_s {self.dt_s!r}: allowed a finite value > 0 s")
+        if not (self.max_plant_step_s > 0 and math.isfinite(self.max_plant_step_s)):
+            raise InputError(
+                f"simulation max_plant_step_s {self.max_plant_step_s!r}: allowed a finite "
+                "value > 0 s"
+            )
+        auto = max(1, math.ceil(self.dt_s / self.max_plant_step_s - 1e-9))
+        for name in ("plant_substeps", "jsbsim_substeps"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, auto)
         if not self.duration_s > 0:
             raise InputError(f"simulation duration_s {self.duration_s!r}: allowed > 0 s")
         if self.plant_substeps < 1 or self.jsbsim_substeps < 1 or self.sensors.delay_samples < 0:
@@ -144,16 +163,28 @@ class SimConfig:
     def n_steps(self) -> int:
         return round(self.duration_s / self.dt_s)
 
+    @property
+    def plant_step_s(self) -> float:
+        """The CasADi model's RK4 integration step [s]."""
+        return self.dt_s / self.plant_substeps
+
+    @property
+    def jsbsim_step_s(self) -> float:
+        """JSBSim's integration step [s] (its FDM's dt)."""
+        return self.dt_s / self.jsbsim_substeps
+
     def to_dict(self) -> dict:
         return {
             "duration_s": self.duration_s,
             "dt_s": self.dt_s,
             "plant_substeps": self.plant_substeps,
+            "plant_step_s": self.plant_step_s,
             "discretisation": self.discretisation,
             "actuators": self.actuators.to_dict(),
             "sensors": self.sensors.to_dict(),
             "limits": self.limits.to_dict(),
             "jsbsim_substeps": self.jsbsim_substeps,
+            "jsbsim_step_s": self.jsbsim_step_s,
         }
 
 

@@ -19,9 +19,11 @@ import os
 import sys
 import time
 import traceback
+import uuid
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 
+from flightval.abort import RunAborted, abort_requested, install_worker_handlers, worker_busy
 from flightval.design.controller import LinearController
 from flightval.simulate.commands import Command
 from flightval.simulate.config import SimConfig
@@ -199,7 +201,7 @@ def run_case(case: MonteCarloCase) -> dict:
         elif case.model == "jsbsim":
             if case.overrides:
                 raise ValueError("constant overrides apply to the CasADi model only")
-            jsb = _jsbsim_model(cfg.dt_s / cfg.jsbsim_substeps)
+            jsb = _jsbsim_model(cfg.jsbsim_step_s)
             trim = _trim(jsb, {}, cond)
             if not trim.converged:
                 raise RuntimeError(f"JSBSim trim did not converge: {trim.message}")
@@ -242,13 +244,46 @@ def run_case(case: MonteCarloCase) -> dict:
 
 
 def run_batch(cases: list[MonteCarloCase]) -> list[dict]:
-    """Run a batch of cases in this process (the unit of work sent to an executor)."""
-    return [run_case(c) for c in cases]
+    """Run a batch of cases in this process (the unit of work sent to an executor).
+
+    In a pool worker that was told to stop (SIGTERM: ``RunAborted``), every later batch is
+    refused at once, so that the worker gets to its exit instead of starting queued runs.
+    """
+    out: list[dict] = []
+    try:
+        with worker_busy():
+            for c in cases:
+                stopped = abort_requested()
+                if stopped is not None:
+                    raise RunAborted(stopped)
+                out.append(run_case(c))
+    except RunAborted as exc:  # the records finished before the stop go back with it
+        exc.records = out
+        raise
+    return out
+
+
+def run_batch_until(cases: list[MonteCarloCase], stop_event: str) -> list[dict]:
+    """``run_batch`` on a Dask worker: stops before the next case once the cluster-wide
+    ``distributed.Event`` named ``stop_event`` is set (a sweep stopped by a signal), so that a
+    stopped sweep leaves no batch running on the cluster beyond its current case."""
+    from distributed import Event
+
+    stop = Event(stop_event)
+    out = []
+    for c in cases:
+        if stop.is_set():
+            break
+        out.append(run_case(c))
+    return out
 
 
 def warm_worker(case: MonteCarloCase | None) -> None:
-    """Pool initializer: build the model, trim and compiled loop of a representative case."""
+    """Pool initializer: the signal set-up of a worker (SIGINT ignored: the parent decides;
+    SIGTERM, which the parent sends to stop it, finishes a log being written and stops), then
+    the model, trim and compiled loop of a representative case."""
     os.environ.setdefault("JSBSIM_DEBUG", "0")
+    install_worker_handlers()
     if case is None:
         return
     short = replace(
@@ -258,7 +293,87 @@ def warm_worker(case: MonteCarloCase | None) -> None:
         commands=(),
         config=replace(case.config, duration_s=case.config.dt_s),
     )
-    run_case(short)
+    try:
+        with worker_busy():
+            run_case(short)
+    except RunAborted:  # stopped while warming up: run_batch refuses the work that follows
+        pass
+
+
+#: Seconds a stopped pool's workers get to finish the log they write before they are killed.
+WORKER_STOP_GRACE_S: float = 2.0
+
+
+def _stop_pool(executor: ProcessPoolExecutor, futures) -> None:
+    """Stop a process pool now: cancel the queued batches, SIGTERM the workers (each finishes
+    an MCAP log it is writing and exits), SIGKILL those still alive after the grace time."""
+    procs = list((getattr(executor, "_processes", None) or {}).values())
+    for f in futures:
+        f.cancel()
+    executor.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + WORKER_STOP_GRACE_S
+    for proc in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in procs:
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
+
+
+def _stop_dask(executor, futures, stop_event) -> None:
+    """Stop a sweep on a Dask cluster: set its stop event (running batches end after their
+    current case, queued ones at once), give them the grace time, cancel the rest."""
+    import concurrent.futures
+
+    try:
+        stop_event.set()
+    except Exception:  # a cluster gone away runs nothing more
+        pass
+    concurrent.futures.wait(list(futures), timeout=WORKER_STOP_GRACE_S)
+    _stop_executor(executor, futures)
+
+
+def _stop_executor(executor, futures) -> None:
+    """Cancel the queued work of a given executor or of a Dask cluster, without waiting
+    (Dask's ``ClientExecutor.shutdown(wait=False)`` cancels its futures on the cluster; a task
+    already running on a Dask worker runs to its end there and its result is dropped)."""
+    for f in futures:
+        f.cancel()
+    try:
+        executor.shutdown(wait=False, cancel_futures=True)
+    except TypeError:  # an executor without cancel_futures (Dask's)
+        executor.shutdown(wait=False)
+
+
+def _collect_stopped(futures: dict, records: list) -> None:
+    """Best effort, after a stop: the records of batches that ended meanwhile, whole or in
+    part (a stopped pool worker sends back the cases it finished with its RunAborted; a Dask
+    batch stopped by the stop event returns the cases it ran)."""
+    for fut, b in futures.items():
+        if not fut.done() or fut.cancelled():
+            continue
+        try:
+            exc = fut.exception(timeout=0)
+            done = getattr(exc, "records", None) if exc is not None else fut.result(timeout=0)
+        except Exception:  # cancelled or not available: nothing to collect
+            continue
+        for i, rec in enumerate(done or ()):
+            if b.start + i < b.stop and records[b.start + i] is None:
+                records[b.start + i] = rec
+
+
+def _partial(records, cases, t0: float, kind: str, workers) -> dict:
+    """The records of the runs that finished before a sweep was stopped."""
+    done = tuple(r for r in records if r is not None)
+    out = MonteCarloResult(done, time.perf_counter() - t0, kind, workers).to_dict()
+    out["n_cases"] = len(cases)
+    out["n_finished"] = len(done)
+    out["n_not_run"] = len(cases) - len(done)
+    out["aborted"] = True
+    return out
 
 
 def _batches(n: int, size: int) -> list[range]:
@@ -287,14 +402,16 @@ def run_monte_carlo(
     """
     cases = list(cases)
     t0 = time.perf_counter()
-    client = None
+    client = stop_event = None
     own_pool = False
     kind = "given"
     if scheduler is not None:
-        from distributed import Client
+        from distributed import Client, Event
 
         client = Client(scheduler)
         executor = client.get_executor()
+        stop_name = f"flightval-stop-{uuid.uuid4().hex}"
+        stop_event = Event(stop_name, client=client)
         n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
         kind = f"dask {scheduler}"
     elif executor is None and workers != 0:
@@ -314,6 +431,8 @@ def run_monte_carlo(
     batches = _batches(len(cases), size)
     records: list[dict | None] = [None] * len(cases)
     bar = None
+    futures: dict = {}
+    stopped = False
     try:
         if progress:
             from rich.console import Console
@@ -328,12 +447,20 @@ def run_monte_carlo(
                 if bar:
                     bar.advance(task, len(b))
         else:
-            futures = {executor.submit(run_batch, cases[b.start : b.stop]): b for b in batches}
+            if stop_event is not None:
+                futures = {
+                    executor.submit(run_batch_until, cases[b.start : b.stop], stop_name): b
+                    for b in batches
+                }
+            else:
+                futures = {executor.submit(run_batch, cases[b.start : b.stop]): b for b in batches}
             for fut in as_completed(futures):
                 b = futures[fut]
                 try:
                     out = fut.result()
-                except Exception as exc:  # the worker itself died: report each case of it
+                except (Exception, RunAborted) as exc:  # the worker died or was stopped
+                    if isinstance(exc, RunAborted) and abort_requested() is not None:
+                        raise  # this process was signalled (the handler ran in result())
                     out = [
                         {
                             "case_id": c.case_id,
@@ -348,10 +475,30 @@ def run_monte_carlo(
                 records[b.start : b.stop] = out
                 if bar:
                     bar.advance(task, len(b))
+    except BaseException as exc:  # a signal (RunAborted, KeyboardInterrupt) or a crash here
+        stopped = True
+        if bar:
+            bar.stop()
+            bar = None
+        if own_pool:
+            _stop_pool(executor, futures)
+            _collect_stopped(futures, records)
+        elif client is not None:  # the Dask executor made here
+            _stop_dask(executor, futures, stop_event)
+            _collect_stopped(futures, records)
+        else:  # an executor given by the caller is not shut down here: its queued work is
+            for f in futures:
+                f.cancel()
+        workers_out = None if executor is None and workers == 0 else n_workers
+        try:
+            exc.monte_carlo = _partial(records, cases, t0, kind, workers_out)
+        except AttributeError:
+            pass
+        raise
     finally:
         if bar:
             bar.stop()
-        if own_pool:
+        if own_pool and not stopped:
             executor.shutdown(wait=True)
         if client is not None:
             client.close()

@@ -232,6 +232,8 @@ def simulate_casadi(
             "xcg": xcg,
             "jit": out["jit"],
             "build_time_s": out["build_time_s"],
+            "plant_step_s": cfg.plant_step_s,
+            "plant_substeps": cfg.plant_substeps,
             "gust": gust.to_dict() if gust is not None else None,
             "seed": str(as_seed_sequence(seed).entropy),
         },
@@ -259,15 +261,16 @@ def simulate_jsbsim(
 
     Parameters
     ----------
-    jsb : ``flightval.models.jsbsim_f16.JSBSimF16`` with dt_s = cfg.dt_s / cfg.jsbsim_substeps
-        (None: one is created)
+    jsb : ``flightval.models.jsbsim_f16.JSBSimF16`` with dt_s = ``cfg.jsbsim_step_s`` (the
+        controller period / ``cfg.jsbsim_substeps``; None: one is created). The controller's
+        commands are held over its period while JSBSim steps ``jsbsim_substeps`` times.
     condition : flight condition to trim at
     trim : JSBSim's trim at the condition, if already computed
     """
     from flightval.models.jsbsim_f16 import JSBSimF16
 
     cfg = cfg or SimConfig()
-    h = cfg.dt_s / cfg.jsbsim_substeps
+    h = cfg.jsbsim_step_s
     if jsb is None:
         jsb = JSBSimF16(dt_s=h)
     if abs(jsb.dt_s - h) > 1e-12:
@@ -348,8 +351,10 @@ def simulate_jsbsim(
         if code:
             departed, reason, k_done = True, DEPARTURE_REASONS[code], k + 1
             break
-        sess.set_gust_body_fps(*gust_arr[k, :3])
         for _ in range(cfg.jsbsim_substeps):
+            # the body-axis gust is held over the period as in the CasADi loop: re-written at
+            # every JSBSim step, as JSBSim's NED gust at the current attitude
+            sess.set_gust_body_fps(*gust_arr[k, :3])
             dl = dl + np.clip((dc - dl) * decay, -rate_step, rate_step)
             u_now[1:] = dl
             sess.set_controls(u_now)
@@ -404,6 +409,8 @@ def simulate_jsbsim(
             "controller": st.name,
             "config": cfg.to_dict(),
             "jsbsim_dt_s": h,
+            "plant_step_s": h,
+            "plant_substeps": cfg.jsbsim_substeps,
             "gust": gust.to_dict() if gust is not None else None,
             "rotational_gust_dropped": rotational,
             "notes": notes,
