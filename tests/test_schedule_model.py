@@ -213,7 +213,11 @@ def test_untrimmable_point_is_reported_and_left_out():
     assert np.isnan(res.schedule.gains["k_q"][0, 1])
     looked = res.schedule.lookup(150.0, 40000.0)
     assert "missing_corner" in looked.flags
-    assert res.passed  # a missing point is reported, not a failed check
+    # A node that cannot be designed is a hole in the schedule: it fails, as `flightval run`
+    # fails an untrimmable point, and says which node and why.
+    assert not res.passed
+    assert any("vt 150 ft/s, alt 40000 ft not designed" in u for u in res.unresolved)
+    assert all(c.passed for c in res.pairs)  # the pairs that were checked still pass
 
 
 def test_estimator_recipe_has_no_loop_to_check():

@@ -705,7 +705,8 @@ def _assemble(s, vts, alts, nodes, node_round, pairs, model_form, rounds, unreso
     )
     estimator = bool(points) and all(p.message.startswith(NOT_A_CONTROLLER) for p in points)
     passed = estimator or (
-        any(p.ok for p in points)
+        bool(points)
+        and all(p.ok for p in points)
         and all(c.passed for c in checks)
         and all(p.model_form_passed is not False for p in points)
     )
@@ -714,6 +715,14 @@ def _assemble(s, vts, alts, nodes, node_round, pairs, model_form, rounds, unreso
         note = f"{s.recipe}: {NOT_A_CONTROLLER} (an estimator); nothing to schedule-check"
     elif not any(p.ok for p in points):
         unresolved = [*unresolved, "no envelope point could be designed"]
+    else:
+        # A point that cannot be trimmed or designed leaves a hole in the schedule that no
+        # pair check covers: the schedule fails there, as `flightval run` does.
+        unresolved = [
+            *unresolved,
+            *(f"point vt {p.vt_fps:g} ft/s, alt {p.alt_ft:g} ft not designed: {p.message}"
+              for p in points if not p.ok),
+        ]  # fmt: skip
     result = ScheduleResult(
         settings=s,
         schedule=schedule,
