@@ -433,3 +433,24 @@ def test_bad_recipe_parameter_is_named(recipe, param, value, words):
     assert words in err.value.problem, message
     assert "; allowed: " in message and "\n" not in message
     assert isinstance(err.value, InputError)
+
+
+def test_two_flown_designs_on_one_surface_are_refused_before_work(tmp_path):
+    """Found by the fuzz test: two pitch CASs flown together both command the elevator."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "scenarios" / "pitch_rate_cas.toml").read_text()
+    bad = tmp_path / "two.toml"
+    bad.write_text(text + '\n[[design]]\nrecipe = "pitch_rate_cas"\n')
+    logs = tmp_path / "logs"
+    proc = subprocess.run(
+        [sys.executable, "-m", "flightval", "run", str(bad), "--log-dir", str(logs)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "two.toml:" in proc.stderr and "simulation.designs" in proc.stderr
+    assert "elevator" in proc.stderr and not logs.exists()

@@ -118,16 +118,17 @@ def test_pitch_rate_cas_is_reproducible_and_tracks(tmp_path):
 
 
 def test_recipe_references_match_the_designed_controllers(f16, nominal_trim):
-    from flightval.design.recipes import RECIPE_REFERENCES, RECIPES, design_recipe
+    from flightval.design.recipes import RECIPE_COMMANDS, RECIPE_REFERENCES, RECIPES, design_recipe
 
     lin = f16.linearize(nominal_trim)
-    assert set(RECIPE_REFERENCES) == set(RECIPES)
+    assert set(RECIPE_REFERENCES) == set(RECIPES) == set(RECIPE_COMMANDS)
     for name, refs in RECIPE_REFERENCES.items():
         design = design_recipe(name, lin)
         if design.method == "kalman-estimator":  # not flown: its 'elevator' input is no command
-            assert refs == ()
+            assert refs == () and RECIPE_COMMANDS[name] == ()
         else:
             assert design.controller.references == refs
+            assert design.controller.commands == RECIPE_COMMANDS[name]
 
 
 @pytest.mark.slow

@@ -361,6 +361,16 @@ def _validate_before_work(sc: Scenario) -> None:
             "simulations need a controller design",
             "a [[design]] with recipe pitch_rate_cas or lateral_ltr, or enabled = false",
         )
+    clash = _command_clash(sc, _flown_designs(sc))
+    if clash:
+        i, j, surface = clash
+        raise sc.error(
+            "simulation.designs",
+            f"design[{i}] and design[{j}] ({sc['design'][i]['recipe']}) both command the "
+            f"{surface}; controllers flown together must command different surfaces",
+            "indices of [[design]] entries with distinct surfaces, e.g. "
+            f"simulation.designs = [{i}] (empty: all, when they do not clash)",
+        )
     offered = {
         r for di in _flown_designs(sc) for r in RECIPE_REFERENCES[sc["design"][di]["recipe"]]
     }
@@ -463,23 +473,31 @@ def _flying_qualities(sc: Scenario, points, designs, prog, failures) -> list:
     """Flying qualities of the augmented aircraft at every designed point, on each model's
     linearisation: the controllers flown there, closed around that model's airframe
     (``flightval.requirements.aircraft_loop``), judged against MIL-F-8785C."""
+    from flightval.design.controller import combine_controllers
     from flightval.requirements.aircraft_loop import point_flying_qualities
 
     settings = _settings(sc)
     flown = _flown_designs(sc)
+    # Designs that clash (e.g. a sweep of one recipe with the simulation off) are judged one by
+    # one; otherwise the controllers flown together are judged together.
+    groups = [flown] if _command_clash(sc, flown) is None else [[di] for di in flown]
     out = []
     todo = [
-        (p, m)
+        (p, m, g)
         for p in points
-        if p.trimmed and flown and all((di, p.index) in designs for di in flown)
+        for g in groups
+        if p.trimmed and g and all((di, p.index) in designs for di in g)
         for m in p.lins
     ]
     step = prog.stage("flying qualities", len(todo))
-    for p, model_name in todo:
-        ctrl = _sim_controller(sc, designs, p.index)
+    for p, model_name, group in todo:
+        ctrl = combine_controllers([designs[(di, p.index)].controller for di in group])
         fq = point_flying_qualities(
             p.lins[model_name], ctrl, settings, point=p.label, model=model_name
         )
+        if len(groups) > 1:
+            label = f"{sc['design'][group[0]]['recipe']}#{group[0]}"
+            fq = fq.with_verdicts(tuple(v.at(design=label) for v in fq.verdicts))
         fq = fq.with_verdicts(tuple(apply_policy(v, settings) for v in fq.verdicts))
         failures += [v.summary() for v in fq.verdicts if v.fails_run]
         out.append(fq)
@@ -558,6 +576,19 @@ def _commands(sc: Scenario) -> list:
         elif kind == "bank_to_bank":
             out.append(cmd.BankToBank(sig, amp, c["start_s"], c["width_s"]))
     return out
+
+
+def _command_clash(sc: Scenario, indices) -> tuple[int, int, str] | None:
+    """The first two designs among ``indices`` that command the same surface, or None."""
+    from flightval.design.recipes import RECIPE_COMMANDS
+
+    owner: dict[str, int] = {}
+    for di in indices:
+        for surface in RECIPE_COMMANDS[sc["design"][di]["recipe"]]:
+            if surface in owner:
+                return owner[surface], di, surface
+            owner[surface] = di
+    return None
 
 
 def _flown_designs(sc: Scenario) -> list[int]:

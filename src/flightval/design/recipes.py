@@ -50,6 +50,7 @@ from flightval.requirements.margins import margin_requirements
 
 __all__ = [
     "RECIPES",
+    "RECIPE_COMMANDS",
     "RECIPE_REFERENCES",
     "aoa_estimator",
     "design_recipe",
@@ -638,6 +639,13 @@ RECIPES: dict[str, Callable[..., Design]] = {
 RECIPE_REFERENCES: dict[str, tuple[str, ...]] = {
     "pitch_rate_cas": ("q",),
     "lateral_ltr": ("phi", "beta"),
+    "aoa_estimator": (),
+}
+#: The surfaces each recipe's controller commands (two controllers flown together must command
+#: different ones), checked against the designed controllers by the tests.
+RECIPE_COMMANDS: dict[str, tuple[str, ...]] = {
+    "pitch_rate_cas": ("elevator",),
+    "lateral_ltr": ("aileron", "rudder"),
     "aoa_estimator": (),
 }
 
