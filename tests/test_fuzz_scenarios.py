@@ -1,6 +1,9 @@
 """Property-based fuzzing of the scenario input (hypothesis): mutated bundled scenarios run
 through the real CLI must end with exit 0, 1 or 2, never a traceback; exit 2 names FILE:LINE or
-``(--set)``; nothing is written outside the log folder."""
+``(--set)``; nothing is written outside the log folder.
+
+``FLIGHTVAL_FUZZ_EXAMPLES=N`` sets the number of mutants (default 25) and
+``FLIGHTVAL_FUZZ_RANDOM=1`` draws new ones instead of the fixed sequence CI runs."""
 
 from __future__ import annotations
 
@@ -133,6 +136,8 @@ def _files(root: Path) -> set[Path]:
 @settings(
     max_examples=int(os.environ.get("FLIGHTVAL_FUZZ_EXAMPLES", "25")),
     deadline=None,
+    # The same examples on every CI run (FLIGHTVAL_FUZZ_RANDOM=1 explores new ones).
+    derandomize=os.environ.get("FLIGHTVAL_FUZZ_RANDOM", "") != "1",
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(case=mutated())

@@ -170,7 +170,7 @@ def test_sigterm_mid_simulation_of_several_seeds(tmp_path):
     logs kept (the one being written is closed and readable), results.json aborted."""
     seeds = "simulation.seeds=[" + ", ".join(str(i) for i in range(30)) + "]"
     proc = _start(tmp_path, seeds, "simulation.duration_s=20.0")
-    _wait_for(proc, lambda: any(tmp_path.glob("*/logs/*__seed*.mcap")), "first log")
+    _wait_for(proc, lambda: any(tmp_path.glob("*/logs/*__seed0.mcap")), "first seed log")
     time.sleep(0.3)
     out, err, elapsed = _signal(proc, signal.SIGTERM)
     data = _assert_aborted(proc, out, err, elapsed, tmp_path, "SIGTERM")

@@ -291,7 +291,8 @@ def test_ctrl_c_mid_run_keeps_every_finished_log(tmp_path):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     deadline = time.monotonic() + 120
-    while not list(tmp_path.glob("*/logs/*.mcap")) and time.monotonic() < deadline:
+    # The calm-air log is written first; once a second log appears the first one is complete.
+    while len(list(tmp_path.glob("*/logs/*.mcap"))) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
