@@ -362,3 +362,29 @@ def test_pitch_rate_step_on_both_models_at_10_and_100_hz(tmp_path, rate_hz):
         assert not s["departed"], (s["model"], s["seed"], s["departure_reason"])
         assert not s["command_response"]["departed"], s["model"]
     assert read_log(sims[0]["log_path"]).dt_s == pytest.approx(1.0 / rate_hz)
+
+
+def test_a_signal_whose_exception_was_lost_still_stops_the_run():
+    """Python ignores an exception raised by a signal handler that ran inside a weakref
+    callback or ``__del__`` ("Exception ignored in ..."), seen in the SIGTERM test: the run's
+    progress steps then raise it (``raise_if_aborted``) until the run is stopping."""
+
+    from flightval import abort
+
+    restore = abort.install_abort_handlers()
+    try:
+        abort.raise_if_aborted()  # nothing received: no exception
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.2)
+        except abort.RunAborted:
+            pass  # swallowed, as in a weakref callback
+        assert abort.abort_requested() == "SIGTERM"
+        with pytest.raises(abort.RunAborted) as info:
+            abort.raise_if_aborted()
+        assert info.value.exit_code == 143
+        abort.mark_stopping()
+        abort.raise_if_aborted()  # stopping: the clean-up is not interrupted again
+    finally:
+        restore()
+        abort._STATE.update(received=None, count=0, stopping=False)

@@ -64,7 +64,7 @@ def abort_signal_name(exc: BaseException) -> str | None:
     return None
 
 
-_STATE: dict = {"received": None, "count": 0, "busy": False}
+_STATE: dict = {"received": None, "count": 0, "busy": False, "stopping": False}
 
 
 def abort_requested() -> str | None:
@@ -72,12 +72,30 @@ def abort_requested() -> str | None:
     return _STATE["received"]
 
 
+def raise_if_aborted() -> None:
+    """Raise :class:`RunAborted` when a signal was received but the run is not stopping yet.
+
+    A handler's exception is lost when the signal lands while Python runs a weakref callback or
+    a ``__del__`` ("Exception ignored in ..."): the run's loops call this at every step of
+    progress, so such a signal still stops the run at the next one.
+    """
+    name = _STATE["received"]
+    if name is not None and not _STATE["stopping"]:
+        raise RunAborted(name)
+
+
+def mark_stopping() -> None:
+    """The run is stopping (its clean-up runs): further signals no longer raise."""
+    _STATE["stopping"] = True
+
+
 def _handler(signum: int, frame) -> None:
     name = signal.Signals(signum).name
     _STATE["count"] += 1
     if _STATE["received"] is None:
         _STATE["received"] = name
-        raise RunAborted(name)
+    if not _STATE["stopping"]:
+        raise RunAborted(_STATE["received"])
     code = EXIT_CODES.get(_STATE["received"], 128 + signum)
     if _STATE["count"] >= 3:
         os._exit(code)
@@ -95,7 +113,7 @@ def install_abort_handlers() -> Callable[[], None]:
     """
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
-    _STATE["received"], _STATE["count"] = None, 0
+    _STATE["received"], _STATE["count"], _STATE["stopping"] = None, 0, False
     previous = {s: signal.signal(s, _handler) for s in HANDLED_SIGNALS}
 
     def restore() -> None:

@@ -185,12 +185,22 @@ class _Progress:
             self._progress.__exit__(*exc)
 
     def stage(self, name: str, total: int) -> Callable[[], None]:
+        """A progress stage; its step function also stops the run when a signal came whose
+        exception was lost (``flightval.abort.raise_if_aborted``)."""
+        from flightval.abort import raise_if_aborted
+
+        raise_if_aborted()
         if self._progress is None:
-            return lambda: None
+            return raise_if_aborted
         task = self._progress.add_task(name, total=max(total, 1))
         if total == 0:
             self._progress.update(task, completed=1)
-        return lambda: self._progress.advance(task)
+
+        def step() -> None:
+            self._progress.advance(task)
+            raise_if_aborted()
+
+        return step
 
     def say(self, text: str) -> None:
         if self._progress is not None:
@@ -1115,6 +1125,9 @@ def run_scenario(
     except BaseException as exc:
         # a signal (RunAborted, KeyboardInterrupt), bad input found late or a crash, in a stage
         # or while writing the report: results.json marked aborted, the finished logs kept
+        from flightval.abort import mark_stopping
+
+        mark_stopping()
         _abort_results(run_dir, sc, exc, failures)
         raise
     return result
