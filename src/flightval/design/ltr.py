@@ -146,7 +146,7 @@ class LTRPoint:
             "stable": self.stable,
             "meets_bounds": self.meets_bounds,
             "reason": self.reason,
-            "verdicts": [v.to_dict() for v in self.verdicts],
+            "bound_checks": [v.to_dict() for v in self.verdicts],
             "details": to_jsonable(self.details),
         }
 
