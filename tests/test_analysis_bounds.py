@@ -99,7 +99,7 @@ def test_steady_state_error_check() -> None:
 
 
 def test_gust_bound_from_filter_equals_bound_from_spectrum() -> None:
-    # DESIGN.md vertical gust filter (σ = 10 ft/s, L = 1750/502 s) realises the spectrum
+    # docs/architecture.md vertical gust filter (σ = 10 ft/s, L = 1750/502 s) realises the spectrum
     # 2Lσ²(1 + 3L²ω²)/(1 + L²ω²)²; the bound through filter or spectrum must agree (to the
     # 4-5 digits of the published coefficients), and equal σ_max(CΦBw)|H_w|/e computed densely.
     filt = control.ss([[0.0, 1.0], [-0.0823, -0.5737]], [[0.0], [1.0]], [[2.1728, 13.1192]], 0)

@@ -22,7 +22,8 @@ from flightval.analysis.shaping import add_integrators, with_precompensator
 
 
 def test_lqr_loop_satisfies_return_difference_inequality() -> None:
-    # Kalman's inequality: σ_min(I + KΦB) ≥ 1 for an LQR gain with R = ρI (DESIGN.md, "LQR";
+    # Kalman's inequality: σ_min(I + KΦB) ≥ 1 for an LQR gain with R = ρI (docs/architecture.md,
+    # "LQR";
     # for a general R only (I + KΦB)ᴴR(I + KΦB) ≥ R holds).
     g = random_stable(31, 6, 2, 2)
     a = g.A + 1.0 * np.eye(6)  # make it open-loop unstable: the guarantee still holds

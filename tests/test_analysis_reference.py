@@ -1,4 +1,4 @@
-"""Public reference examples of DESIGN.md: two-input plant and Jordan-form reduction."""
+"""Public reference examples of docs/architecture.md: two-input plant and Jordan-form reduction."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from flightval.analysis.sigma import freqresp, sigma_response
 
 
 def test_two_input_characteristic_polynomial_and_precompensator() -> None:
-    # DESIGN.md: s⁴ + 6s³ + 50s² + 88s + 80 and P = diag(2, 20) for γ = 1.
+    # docs/architecture.md: s⁴ + 6s³ + 50s² + 88s + 80 and P = diag(2, 20) for γ = 1.
     g = two_input_example()
     np.testing.assert_allclose(np.poly(g.A), [1, 6, 50, 88, 80], rtol=1e-12)
     np.testing.assert_allclose(
@@ -32,7 +32,7 @@ def test_two_input_characteristic_polynomial_and_precompensator() -> None:
 
 def test_two_input_singular_values_cross_between_1_and_10() -> None:
     # The balanced plant GP is diagonal, so its singular values are the two channel gains; they
-    # cross (σ_max = σ_min) at one frequency between 1 and 10 rad/s (DESIGN.md).
+    # cross (σ_max = σ_min) at one frequency between 1 and 10 rad/s (docs/architecture.md).
     gp = with_precompensator(two_input_example(), np.diag([2.0, 20.0]))
 
     def gap(w: float) -> float:
@@ -63,7 +63,7 @@ def test_balanced_integrated_plant_has_equal_sv_and_minus_20_db_per_decade() -> 
 
 
 def test_jordan_form_reduction_d_matrix_and_multiplicative_error() -> None:
-    # DESIGN.md: keep -1 and -2 → D = [[0,0],[0.2,0]], m(ω) = 0.2 ω √(ω²+1)/√(ω²+100).
+    # docs/architecture.md: keep -1 and -2 → D = [[0,0],[0.2,0]], m(ω) = 0.2 ω √(ω²+1)/√(ω²+100).
     full = jordan_plant()
     red = modal_reduction(full, [-1.0, -2.0])
     np.testing.assert_allclose(red.D, [[0.0, 0.0], [0.2, 0.0]], atol=1e-14)

@@ -36,7 +36,7 @@ def test_multiplicative_from_models_matches_dense_formula() -> None:
 
 
 def test_flexible_mode_in_series_equals_formula() -> None:
-    # G' = G F with the second-order mode: m from two models equals |F - 1| (DESIGN.md).
+    # G' = G F with the second-order mode: m from two models equals |F - 1| (docs/architecture.md).
     g = _plant()
     f = control.tf([25.0], [1.0, 2 * 0.1 * 5.0, 25.0])
     gf = control.ss(g * control.append(f, f))

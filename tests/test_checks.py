@@ -56,7 +56,7 @@ def test_book_gains_pass_flex_and_gust_bounds(nominal_lin, tmp_path):
     assert all(f.exists() and f.stat().st_size > 10_000 for f in pc.figures)
     flex = next(v for v in pc.verdicts if v.name == "flexible_mode_input")
     # Independent recomputation of min over w of -20 log10(|T| m) with the analytic
-    # m(w) = |F - 1|, F = wn^2/(s^2 + 2 zeta wn s + wn^2) (DESIGN.md).
+    # m(w) = |F - 1|, F = wn^2/(s^2 + 2 zeta wn s + wn^2) (docs/architecture.md).
     g, k = design_loop(design)
     w = np.logspace(-2, 3, 300)
     # design_loop returns K for u = -K y, so the input loop gain is L = K G.

@@ -1,4 +1,5 @@
-"""``flightval trim`` and ``flightval linearize`` through real subprocesses (DESIGN.md contract)."""
+"""``flightval trim`` and ``flightval linearize`` through real subprocesses (docs/architecture.md
+contract)."""
 
 from __future__ import annotations
 

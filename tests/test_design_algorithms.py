@@ -1,4 +1,5 @@
-"""Generic design algorithms on textbook plants (DESIGN.md "Public reference examples")."""
+"""Generic design algorithms on textbook plants (docs/architecture.md "Public reference
+examples")."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ C2 = np.array([[1.0, 0.0]])
 
 
 def test_double_integrator_observer_reference():
-    # DESIGN.md: zeta = 1/sqrt(2), omega = 1 gives L = [sqrt(2), 1]^T.
+    # docs/architecture.md: zeta = 1/sqrt(2), omega = 1 gives L = [sqrt(2), 1]^T.
     poles = np.roots([1.0, math.sqrt(2.0), 1.0])
     for obs in (ackermann_observer(A2, C2, poles), place_observer(A2, C2, poles)):
         np.testing.assert_allclose(obs.L.ravel(), [math.sqrt(2.0), 1.0], atol=1e-12)
@@ -36,7 +37,7 @@ def test_double_integrator_observer_reference():
 
 @pytest.mark.parametrize(("q_d", "q_v"), [(1.0, 1.0), (0.5, 3.0), (4.0, 0.2)])
 def test_double_integrator_filter_are_reference(q_d, q_v):
-    # DESIGN.md: R = 1, Q = diag(q_d, q_v^2) gives L = [sqrt(2 (q_v + q_d/2)), q_v]^T.
+    # docs/architecture.md: R = 1, Q = diag(q_d, q_v^2) gives L = [sqrt(2 (q_v + q_d/2)), q_v]^T.
     kf = kalman(A2, C2, np.eye(2), np.diag([q_d, q_v**2]), 1.0)
     np.testing.assert_allclose(kf.L.ravel(), [math.sqrt(2 * (q_v + q_d / 2)), q_v], rtol=1e-10)
     # The ARE residual itself (independent of the closed form).
@@ -103,7 +104,8 @@ def test_lqg_separation_and_compensator():
 
 
 def _minimum_phase_plant():
-    # Two-input two-output example of DESIGN.md; its zeros are all in the left half plane.
+    # Two-input two-output example of docs/architecture.md; its zeros are all in the left half
+    # plane.
     a = np.array([[-1.0, -1, 0, 0], [1, -1, 0, 0], [0, 0, -2, 6], [0, 0, -6, -2]])
     b = np.array([[1.0, 0], [0, 0], [0, 1], [0, 0]])
     c = np.array([[1.0, 0, 0, 0], [0, 0, 1, 0]])
@@ -215,7 +217,7 @@ def test_output_feedback_no_stabilising_start():
 
 
 def test_dryden_vertical_filter_reference():
-    # DESIGN.md: sigma = 10 ft/s, L = 1750 ft at 502 ft/s.
+    # docs/architecture.md: sigma = 10 ft/s, L = 1750 ft at 502 ft/s.
     a, b, c = dryden_vertical_filter(10.0, 1750.0, 502.0)
     np.testing.assert_allclose(a, [[0, 1], [-0.0823, -0.5737]], atol=5e-5)
     np.testing.assert_allclose(c, [[2.1728, 13.1192]], atol=5e-4)
@@ -228,7 +230,7 @@ def test_dryden_vertical_filter_reference():
 
 
 def test_dc_precompensator_reference_and_assembly():
-    # DESIGN.md two-input example: P = diag(2, 20) for gamma = 1.
+    # docs/architecture.md two-input example: P = diag(2, 20) for gamma = 1.
     a, b, c = _minimum_phase_plant()
     p = from_matrices(a, b, c, units={"y1": "rad", "y2": "rad/s"}).with_dc_precompensator()
     np.testing.assert_allclose(p.P, np.diag([2.0, 20.0]), atol=1e-12)

@@ -268,7 +268,8 @@ def test_aoa_gust_model_has_the_dryden_variance(lin):
 
 
 def _air_alpha(x, gust):
-    """Air-relative alpha [rad] of state rows x under body wind rows gust (notes.md "Wind")."""
+    """Air-relative alpha [rad] of state rows x under body wind rows gust (docs/architecture.md
+    "Wind")."""
     cb = np.cos(x[:, 2])
     ub, wb = x[:, 0] * np.cos(x[:, 1]) * cb, x[:, 0] * np.sin(x[:, 1]) * cb
     return np.arctan2(wb - gust[:, 2], ub - gust[:, 0])

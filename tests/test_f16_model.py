@@ -35,7 +35,8 @@ def test_function_signature(f16):
 
 
 def test_outputs_match_definitions(f16):
-    # nz = -qbar S CZ / (m g) and qbar = rho V^2 / 2 from the Stevens atmosphere (notes.md)
+    # nz = -qbar S CZ / (m g) and qbar = rho V^2 / 2 from the Stevens atmosphere
+    # (docs/architecture.md)
     c = f16.constants
     x = np.array(X_352, float)
     _, y = f16.evaluate(x, U_352, xcg=0.4)
@@ -82,7 +83,8 @@ def test_cl_beta_nonzero_at_symmetric_point(f16):
     e[2] = h
     fd = (f16.evaluate(x + e, u)[0] - f16.evaluate(x - e, u)[0]) / (2 * h)
     np.testing.assert_allclose(a[:, 2], fd, rtol=1e-6, atol=1e-8)
-    assert a[6, 2] < -10.0  # P-dot per rad of beta: about -17 at this point (NOTES-libraries)
+    # P-dot per rad of beta: about -17 at this point (docs/architecture.md, library facts)
+    assert a[6, 2] < -10.0
 
 
 def test_wind_is_air_relative(f16):

@@ -1,6 +1,7 @@
 """JSBSim F-16 backend: trims, mapping to our conventions, bare-airframe driving, pitfalls.
 
-References: the trim angles of attack noted in shared/NOTES-libraries.md (checked with jsbsim
+References: the trim angles of attack noted in docs/architecture.md, "Library facts the code relies
+on" (checked with jsbsim
 1.3.3: about 2.1 deg at 500 ft/s near sea level, 3.3 deg at 10 000 ft); JSBSim's own properties
 converted independently (degrees, body velocities); analytic kinematics (coordinated turn,
 pull-up, gust angle of attack).
@@ -56,7 +57,8 @@ def test_trim_and_hold(model, vt, alt, alpha_deg_ref, hold_s):
     assert res.cost < 1e-4
     assert res.x[0] == pytest.approx(vt, abs=1e-6)
     assert res.x[11] == pytest.approx(alt, abs=1e-6)
-    if alpha_deg_ref is not None:  # NOTES-libraries.md, +-0.15 deg
+    # reference alpha: docs/architecture.md, "Library facts the code relies on" (+-0.15 deg)
+    if alpha_deg_ref is not None:
         assert res.x[1] / D2R == pytest.approx(alpha_deg_ref, abs=0.15)
     # level flight: theta = alpha (gamma = 0, wings level)
     assert res.x[4] == pytest.approx(res.x[1], abs=1e-6)
@@ -138,7 +140,8 @@ def test_trim_outputs_level_flight(trim_10k, model):
     ids=["elevator+ nose down", "aileron+ left roll", "rudder+ nose left"],
 )
 def test_control_sign_conventions(model, trim_10k, index, delta_deg, rate_index, expected_sign):
-    """DESIGN.md / Stevens & Lewis signs: +elevator nose down, +aileron left, +rudder nose left."""
+    """docs/architecture.md / Stevens & Lewis signs: +elevator nose down, +aileron left, +rudder
+    nose left."""
     ses = model.session(trim_10k)
     u = trim_10k.u.copy()
     u[index] += delta_deg
@@ -249,7 +252,8 @@ def test_stdout_stays_clean():
 
 def test_gust_body_axis_lowers_alpha(model, trim_10k, lin_10k):
     """A constant body-axis gust w_w = +10 ft/s (air mass moving along +z body) from t0 on:
-    the state alpha (inertial, notes.md "Wind") is continuous across the onset and then moves
+    the state alpha (inertial, docs/architecture.md "Wind") is continuous across the onset and then
+    moves
     at the rate the linearisation's Bw gives, while JSBSim's air-relative aero/alpha-rad drops
     at once by atan(10 / V) (2 %)."""
     w_w = 10.0

@@ -55,7 +55,7 @@ def test_table_3_6_3_coordinated_turn(f16):
     assert u[0] == pytest.approx(0.8499, abs=5e-5)
     assert u[1] == pytest.approx(-6.256, abs=5e-4)
     # the lateral trim is nearly singular; the book's search stopped at 0.09891 while the exact
-    # solution is 0.098893 (notes.md "How close a trim can get"): 2e-5 allowed
+    # solution is 0.098893 (docs/architecture.md "How close a trim can get"): 2e-5 allowed
     assert u[2] == pytest.approx(0.09891, abs=2e-5)
     assert u[3] == pytest.approx(-0.4218, abs=5e-5)
     # the body rates satisfy the turn kinematics: psi-dot = 0.3, theta-dot = 0, phi-dot = 0
@@ -103,7 +103,8 @@ def test_residuals_vanish_independently(f16, nominal_trim):
 
 
 def test_pull_up_needs_throttle_above_one(f16):
-    # published pull-up at 0.3 rad/s, xcg 0.30 needs throttle 1.023 (notes.md "Trim constraints")
+    # published pull-up at 0.3 rad/s, xcg 0.30 needs throttle 1.023 (docs/architecture.md "Trim
+    # constraints")
     cond = FlightCondition(vt_fps=502.0, alt_ft=0.0, xcg=0.30, pull_up_rate_rps=0.3)
     res = f16.trim(cond.with_(allow_throttle_above_one=True))
     assert res.converged, res.message

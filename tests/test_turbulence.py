@@ -29,7 +29,7 @@ def _params(sigma=10.0, length=1750.0) -> DrydenParameters:
 
 
 def test_vertical_filter_matches_design_reference():
-    # DESIGN.md public reference: sigma = 10 ft/s, L = 1750 ft / 502 ft/s.
+    # docs/architecture.md public reference: sigma = 10 ft/s, L = 1750 ft / 502 ft/s.
     A, B, C = vertical_filter_ccf(10.0, 1750.0, V)
     np.testing.assert_allclose(A, [[0.0, 1.0], [-0.0823, -0.5737]], atol=6e-5)
     np.testing.assert_allclose(C, [[2.1728, 13.1192]], atol=6e-5)
@@ -46,7 +46,8 @@ def test_spectrum_is_the_design_form_and_integrates_to_sigma_squared():
     fr = np.logspace(-4, 2, 400)
     w = 2 * np.pi * fr
     psd = f.psd_one_sided_per_hz(fr)
-    # DESIGN.md spectrum 2 L sigma^2 (1 + 3 L^2 w^2) / (1 + L^2 w^2)^2, L in seconds, read as
+    # docs/architecture.md spectrum 2 L sigma^2 (1 + 3 L^2 w^2) / (1 + L^2 w^2)^2, L in seconds,
+    # read as
     # the one-sided PSD per Hz at w = 2 pi f.
     analytic_w = 2 * tau * 100.0 * (1 + 3 * tau**2 * w**2) / (1 + tau**2 * w**2) ** 2
     np.testing.assert_allclose(psd[2], analytic_w, rtol=1e-10)
@@ -160,7 +161,8 @@ def test_low_altitude_laws_at_500_ft():
 
 
 def test_medium_high_altitude_chart_and_transition():
-    # Probability-of-exceedance chart at 10 000 ft (NOTES-libraries: about 6.0, 9.4, 23 ft/s;
+    # Probability-of-exceedance chart at 10 000 ft (docs/architecture.md, "Library facts the code
+    # relies on": about 6.0, 9.4, 23 ft/s;
     # severe 1e-5 read off the chart rows: 23.1 = 23.6 - (23.6 - 22.1) / 3).
     assert dryden_parameters(10000.0, "light").sigma_w_fps == pytest.approx(6.0, abs=0.05)
     assert dryden_parameters(10000.0, "moderate").sigma_w_fps == pytest.approx(9.4, abs=0.05)

@@ -3,7 +3,8 @@
 The loop is the design's physical plant (airframe and actuators, ``Design.plant`` Ap..Dp: actuator
 commands → measured outputs) closed by its controller (``Design.controller`` from the
 measurements; references zero). With the controller written u = K(s) y, the negative-feedback
-loop gains are L_out = -G K at the plant output and L_in = -K G at the plant input (DESIGN.md,
+loop gains are L_out = -G K at the plant output and L_in = -K G at the plant input
+(docs/architecture.md,
 "Multivariable frequency analysis"). A bound on T uses the output loop when G is square and the
 input loop otherwise (a single-input loop is always square at the input).
 

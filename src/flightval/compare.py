@@ -6,7 +6,7 @@ matched by name, and the multiplicative model-form uncertainty
 
     m(omega) = sigma_max((G_jsbsim(j omega) - G_casadi(j omega)) G_casadi(j omega)^-1)
 
-(output multiplicative, DESIGN.md "Sources of m(omega)"; Doyle & Stein 1981) for a square
+(output multiplicative, docs/architecture.md "Sources of m(omega)"; Doyle & Stein 1981) for a square
 input/output set. Default set: (elevator, aileron) -> (q, p), the pitch- and roll-rate inner
 loops that the controllers close on the bare airframe; both have non-zero gain over the
 default grid 0.1..100 rad/s, so G_casadi is invertible there. Any square choice of our input

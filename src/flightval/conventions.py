@@ -1,4 +1,5 @@
-"""Names, order and units of states, inputs, wind inputs and outputs (DESIGN.md, "Conventions").
+"""Names, order and units of states, inputs, wind inputs and outputs (docs/architecture.md,
+"Conventions").
 
 Every stage of the chain uses these names. Angles in the state are in rad, surfaces in deg,
 throttle is a fraction, power in percent.

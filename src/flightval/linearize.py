@@ -171,7 +171,8 @@ class Linearization:
         raise KeyError(f"no mode {name!r}; modes: {', '.join(m.name for m in self.modes)}")
 
     def to_dict(self) -> dict:
-        """The linearize object of the CLI contract (DESIGN.md): the trim plus the model."""
+        """The linearize object of the CLI contract (docs/architecture.md): the trim plus the
+        model."""
 
         def rows(m):
             return [[float(v) for v in row] for row in np.asarray(m)]

@@ -4,7 +4,7 @@ The result types here are the contract between the model backends (CasADi, JSBSi
 later stages: field names may be added to, never renamed.
 
 The trim follows Stevens, Lewis & Johnson, *Aircraft Control and Simulation*, 3rd ed., Sec. 3.6
-(and shared/reference/f16-stevens-lewis/notes.md, "Trim constraints"): the free variables are
+(and docs/architecture.md, "Trim constraints"): the free variables are
 throttle, elevator, aileron, rudder, alpha and beta; the attitude and body rates follow from the
 flight condition through the rate-of-climb and coordinated-turn constraints; the residuals are
 VT-dot, alpha-dot, beta-dot, P-dot, Q-dot, R-dot, weighted as in the Stevens cost
@@ -122,7 +122,7 @@ class TrimResult:
         return {n: float(v) for n, v in zip(INPUT_NAMES, self.u, strict=True)}
 
     def to_dict(self) -> dict:
-        """The trim object of the CLI contract (DESIGN.md)."""
+        """The trim object of the CLI contract (docs/architecture.md)."""
         return {
             "converged": bool(self.converged),
             "cost": float(self.cost),

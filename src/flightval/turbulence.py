@@ -14,7 +14,8 @@ Spectrum convention. With tau = L / V [s] the shaping filters are
 
 driven by independent continuous white noises of intensity 1/2 (E[n(t) n(t')] = delta(t - t')/2).
 Then Phi(omega) = |H(j omega)|^2 (e.g. Phi_w = 2 tau sigma^2 (1 + 3 tau^2 omega^2) /
-(1 + tau^2 omega^2)^2, the form of DESIGN.md) is the **one-sided PSD per Hz** evaluated at
+(1 + tau^2 omega^2)^2, the form of docs/architecture.md) is the **one-sided PSD per Hz** evaluated
+at
 omega = 2 pi f:  sigma^2 = integral_0^inf Phi(2 pi f) df, which is what ``scipy.signal.welch``
 estimates. It equals 2 pi times the one-sided per-(rad/s) spectrum of MIL-F-8785C (the form with
 L/pi), so every record has RMS sigma.
@@ -248,7 +249,8 @@ def vertical_filter_ccf(
 
     x' = [[0, 1], [-1/tau^2, -2/tau]] x + [0, 1]^T n,  w = [b0, b1] x,
     b0 = sigma sqrt(2 tau) / tau^2, b1 = sigma sqrt(2 tau) sqrt(3) / tau, tau = L / V [s];
-    the filter of the spectrum 2 tau sigma^2 (1 + 3 tau^2 w^2) / (1 + tau^2 w^2)^2 (DESIGN.md).
+    the filter of the spectrum 2 tau sigma^2 (1 + 3 tau^2 w^2) / (1 + tau^2 w^2)^2
+    (docs/architecture.md).
     """
     tau = length_ft / vt_fps
     gain = sigma_fps * math.sqrt(2.0 * tau)

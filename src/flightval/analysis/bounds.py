@@ -1,6 +1,7 @@
 """Performance and robustness bounds on loop singular values, as frequency functions.
 
-DESIGN.md, "Multivariable frequency analysis": σ_min(GK) large where disturbances and commands
+docs/architecture.md, "Multivariable frequency analysis": σ_min(GK) large where disturbances and
+commands
 live, σ_min(GK(0)) > r/δ for a steady-state step error below δ, σ_max(GK) small where sensor
 noise lives, and σ_max(T) < 1/m(ω) for stability robustness to multiplicative uncertainty.
 Each bound knows which loop quantity it constrains and checks into a :class:`BoundCheck`.

@@ -1,4 +1,5 @@
-"""Reference plants from DESIGN.md ("Public reference examples") and seeded test systems."""
+"""Reference plants from docs/architecture.md ("Public reference examples") and seeded test
+systems."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 Negative feedback u = -K y. At the output: L = GK, return difference I + L, sensitivity
 S = (I + L)^-1, complementary sensitivity T = L (I + L)^-1, S + T = I. At the input the same with
-L = KG (DESIGN.md, "Multivariable frequency analysis"; Doyle & Stein 1981).
+L = KG (docs/architecture.md, "Multivariable frequency analysis"; Doyle & Stein 1981).
 """
 
 from __future__ import annotations

@@ -2,7 +2,8 @@
 
 G(s) = Σ_i R_i/(s - λ_i) + D with residues R_i = c̃_i b̃_iᵀ (c̃ = CV, b̃ = V^-1 B). Keeping a set
 of modes and replacing the others by their dc value gives D_r = D - Σ_neglected R_i/λ_i, so
-G_r(0) = G(0) (DESIGN.md, "Sources of m(ω)"). Complex pairs are kept in real arithmetic through
+G_r(0) = G(0) (docs/architecture.md, "Sources of m(ω)"). Complex pairs are kept in real arithmetic
+through
 the block change of basis [Re v, Im v], in which the pair's block is [[σ, ω], [-ω, σ]].
 The multiplicative error of using G_r as the design model is M = (G - G_r) G_r^-1.
 """

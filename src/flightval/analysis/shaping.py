@@ -1,6 +1,7 @@
 """Plant shaping: integrators in each control channel and a dc-balancing precompensator.
 
-DESIGN.md, "Balancing and type 1": integrators make the steady-state step error zero; a constant
+docs/architecture.md, "Balancing and type 1": integrators make the steady-state step error zero; a
+constant
 precompensator P = γ H(0)^-1 with H(0) = C(-A)^-1 B + D makes all singular values of H(0)P equal
 to γ at dc, and after integrators the loop σ_i all follow γ/ω at low frequency (-20 dB/decade).
 """

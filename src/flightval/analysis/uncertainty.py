@@ -1,7 +1,7 @@
 """Multiplicative uncertainty bounds m(ω) for the stability-robustness test σ_max(T) < 1/m.
 
 Output multiplicative uncertainty: G' = (I + M) G, so M = (G' - G) G^-1 and m(ω) = σ_max(M(jω))
-(DESIGN.md, "Multivariable frequency analysis"; Doyle & Stein, IEEE TAC 26(1), 1981). The
+(docs/architecture.md, "Multivariable frequency analysis"; Doyle & Stein, IEEE TAC 26(1), 1981). The
 sources implemented here: two models (exact), an additive ΔG, a neglected flexible mode, plant
 parameter variation (first-order formula and exact difference) and a user-given function.
 Model reduction lives in :mod:`flightval.analysis.reduction`.
@@ -203,7 +203,7 @@ def first_order_delta_g(
 ) -> np.ndarray:
     """First-order transfer-matrix change from state-space perturbations.
 
-    ΔG = CΦΔB + ΔCΦB + CΦΔAΦB (+ ΔD), Φ = (jωI - A)^-1 (DESIGN.md, parameter variation).
+    ΔG = CΦΔB + ΔCΦB + CΦΔAΦB (+ ΔD), Φ = (jωI - A)^-1 (docs/architecture.md, parameter variation).
 
     Returns
     -------

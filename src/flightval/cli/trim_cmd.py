@@ -1,4 +1,4 @@
-"""CLI: ``flightval trim`` and ``flightval linearize`` (DESIGN.md, "CLI contract").
+"""CLI: ``flightval trim`` and ``flightval linearize`` (docs/architecture.md, "CLI contract").
 
 Both trim a model at one flight condition; ``linearize`` adds the exact linear model at the
 trim (A, B, C, D, the wind input matrices and the named modes). Exit 0 on success, 1 when the

@@ -1,4 +1,5 @@
-"""LQG: LQR gain plus Kalman filter, compensator K(s) and the separation check (DESIGN.md, "LQG").
+"""LQG: LQR gain plus Kalman filter, compensator K(s) and the separation check
+(docs/architecture.md, "LQG").
 
 Compensator (u = -K(s) y): K(s) = K (sI - (A - BK - LC + LDK))^-1 L. Closed-loop eigenvalues
 = eig(A - BK) ∪ eig(A - LC) (separation principle; Anderson & Moore, *Optimal Control*, 1990).

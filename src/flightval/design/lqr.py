@@ -1,4 +1,4 @@
-"""Linear-quadratic regulator, continuous and sampled (DESIGN.md, "LQR").
+"""Linear-quadratic regulator, continuous and sampled (docs/architecture.md, "LQR").
 
 Continuous: u = -K x minimising ½∫(xᵀQx + uᵀRu + 2xᵀNu)dt, K = R^-1 (BᵀP + Nᵀ) from the control
 ARE AᵀP + PA - (PB + N)R^-1(BᵀP + Nᵀ) + Q = 0. Discrete: the plant is sampled with a zero-order

@@ -1,4 +1,4 @@
-"""LQG/LTR: loop-transfer recovery at the plant input or output (DESIGN.md, "LQG/LTR").
+"""LQG/LTR: loop-transfer recovery at the plant input or output (docs/architecture.md, "LQG/LTR").
 
 At the input (Doyle & Stein, IEEE TAC 26(1), 1981): design K first; Kalman filter with G = I,
 process noise M = ν² M0 + B Bᵀ, measurement noise ν² N. As ν → 0, the loop broken at the input

@@ -5,7 +5,7 @@ x̂' = A x̂ + B u + L (y - C x̂ - D u). Pole placement is the dual of state-fe
 robust methods of Kautsky, Nichols & Van Dooren (Int. J. Control 41, 1985; KNV0) and
 Tits & Yang (IEEE TAC 41, 1996; YT, for complex poles) via ``scipy.signal.place_poles``
 for several. Kalman: L = P Cᵀ R^-1 from the filter ARE
-A P + P Aᵀ + G Q Gᵀ - P Cᵀ R^-1 C P = 0 (DESIGN.md, "Observer / Kalman filter").
+A P + P Aᵀ + G Q Gᵀ - P Cᵀ R^-1 C P = 0 (docs/architecture.md, "Observer / Kalman filter").
 """
 
 from __future__ import annotations

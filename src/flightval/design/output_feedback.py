@@ -1,4 +1,4 @@
-"""LQ output feedback with a chosen gain structure (DESIGN.md, "LQ output feedback").
+"""LQ output feedback with a chosen gain structure (docs/architecture.md, "LQ output feedback").
 
 u = -K y, y = C x, A_c = A - B K C. Regulator index J = ½ E∫(xᵀQx + uᵀRu)dt over initial states
 with covariance X gives J = ½ tr(P X) with the necessary conditions (Stevens & Lewis, *Aircraft

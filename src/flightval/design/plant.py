@@ -74,8 +74,8 @@ def dryden_vertical_filter(sigma_fps: float, scale_ft: float, vt_fps: float):
     Notes
     -----
     The realisation is ``flightval.turbulence.vertical_filter_ccf`` (one implementation for
-    design and simulation); this wrapper checks the arguments. DESIGN.md reference: σ = 10,
-    L = 1750/502 s gives A = [[0, 1], [-0.0823, -0.5737]] and
+    design and simulation); this wrapper checks the arguments. Reference (docs/architecture.md,
+    "Dryden turbulence"): σ = 10, L = 1750/502 s gives A = [[0, 1], [-0.0823, -0.5737]] and
     C = [2.1728, 13.1192].
     """
     if not (sigma_fps >= 0 and scale_ft > 0 and vt_fps > 0):
@@ -387,7 +387,8 @@ class DesignPlant:
     def with_dc_precompensator(self, outputs=None, gamma: float = 1.0) -> DesignPlant:
         """Append P = γ H(0)^-1 at the input, H(0) = C(-A)^-1 B + D to the named outputs.
 
-        Makes every singular value of the plant equal to γ at dc (DESIGN.md, "Balancing"), via
+        Makes every singular value of the plant equal to γ at dc (docs/architecture.md,
+        "Balancing"), via
         ``flightval.analysis.shaping.dc_balancing_precompensator``. Requires as many outputs as
         inputs and A invertible (append integrators afterwards); InputError otherwise.
         """

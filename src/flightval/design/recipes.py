@@ -486,7 +486,7 @@ def aoa_plant(
 
     x = [α, q, δe_act, gust_w1, gust_w2, gust_u, nz_bias], y = [nz (g), q (rad/s)], noise
     inputs [w_w_white, u_w_white, nz_bias_walk]. α is the inertial angle of attack (the model
-    state, notes.md "Wind"); the air-relative α that the aerodynamics and nz see is
+    state, docs/architecture.md "Wind"); the air-relative α that the aerodynamics and nz see is
     α - cos(α0) w_w / V + sin(α0) u_w / V. The horizontal gust (same σ and L as the vertical one,
     MIL-F-8785C above 2000 ft) is in the model because its dynamic-pressure effect on nz
     (∂nz/∂u_w ≈ -0.0026 g per ft/s at 502 ft/s, 10000 ft) otherwise reads as α. ``horizontal_gust``

@@ -2,7 +2,7 @@
 
 The backend gives JSBSim's ``f16`` (jsbsim wheel, ``aircraft/f16/f16.xml``, engine
 ``F100-PW-229``) the operations of the CasADi model: trim, linearise, step, with states, inputs
-and outputs in the names, units and signs of ``flightval.conventions`` (DESIGN.md).
+and outputs in the names, units and signs of ``flightval.conventions`` (docs/architecture.md).
 
 Bare-airframe driving (what the shipped fly-by-wire does and how we bypass it)
 -------------------------------------------------------------------------------
@@ -69,7 +69,8 @@ Mapping to our conventions
   (T_max - T_mil) * command, so 0, 50, 100 percent are idle, military and maximum thrust as in
   Stevens & Lewis' power state.
 * vt, alpha, beta are the inertial ones, as in the CasADi model (flightval's wind convention,
-  reference notes.md "Wind"): from ``velocities/u,v,w-fps``, JSBSim's body-axis velocity
+  docs/architecture.md, conventions "Wind"): from ``velocities/u,v,w-fps``, JSBSim's body-axis
+  velocity
   relative to the Earth (ECEF) frame (``FGPropagate`` ``vUVW``), vt = |(u, v, w)|,
   alpha = atan2(w, u), beta = asin(v / vt); their rates from ``accelerations/u,v,wdot-ft_sec2``
   (the body-frame derivative of the same vector). The aerodynamics see JSBSim's air-relative

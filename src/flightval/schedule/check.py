@@ -1,6 +1,6 @@
 """Robustness checks between schedule points, in plain data (runs in worker processes).
 
-For a design point i and a neighbour j (DESIGN.md, "Sources of m(ω)": plant parameter
+For a design point i and a neighbour j (docs/architecture.md, "Sources of m(ω)": plant parameter
 variation; the multiplicative test of Doyle & Stein, IEEE TAC 26(1), 1981; the additive form is
 the small-gain theorem, Zhou, Doyle & Glover, *Robust and Optimal Control*, 1996, ch. 9):
 
