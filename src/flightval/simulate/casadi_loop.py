@@ -147,15 +147,22 @@ def _rk4_substep(f16: ca.Function) -> ca.Function:
         xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg)
         return xd, ca.fmin(ca.fmax(omega * (dc - dd), -rate), rate)
 
-    xn, dn = xs[0:13], xs[13:16]
-    k1x, k1d = rhs(xn, dn)
+    xn, dn = _rk4(rhs, xs[0:13], xs[13:16], h)
+    out = ca.cse(ca.vertcat(xn, dn))
+    return ca.Function("cl_rk4", [xs, q], [out], ["xs", "q"], ["xs_next"])
+
+
+def _rk4(rhs, xn, dn, h, k1=None):
+    """One classical Runge-Kutta step of the airframe state xn and actuator state dn over h [s]
+    (``k1``: the first stage's derivatives when already evaluated)."""
+    k1x, k1d = rhs(xn, dn) if k1 is None else k1
     k2x, k2d = rhs(xn + h / 2 * k1x, dn + h / 2 * k1d)
     k3x, k3d = rhs(xn + h / 2 * k2x, dn + h / 2 * k2d)
     k4x, k4d = rhs(xn + h * k3x, dn + h * k3d)
-    xn = xn + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
-    dn = dn + h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
-    out = ca.cse(ca.vertcat(xn, dn))
-    return ca.Function("cl_rk4", [xs, q], [out], ["xs", "q"], ["xs_next"])
+    return (
+        xn + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x),
+        dn + h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d),
+    )
 
 
 def _held_step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
@@ -201,16 +208,11 @@ def _step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
 
         xn, dn = x, dl
         for j in range(d.substeps):
+            k1 = None
             if j == 0 and not d.throttle_commanded:
                 # same arguments as the output evaluation at t_k: reuse it
-                k1x, k1d = xdot0, ca.fmin(ca.fmax(omega * (dc - dn), -rate), rate)
-            else:
-                k1x, k1d = rhs(xn, dn)
-            k2x, k2d = rhs(xn + h / 2 * k1x, dn + h / 2 * k1d)
-            k3x, k3d = rhs(xn + h / 2 * k2x, dn + h / 2 * k2d)
-            k4x, k4d = rhs(xn + h * k3x, dn + h * k3d)
-            xn = xn + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
-            dn = dn + h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
+                k1 = (xdot0, ca.fmin(ca.fmax(omega * (dc - dn), -rate), rate))
+            xn, dn = _rk4(rhs, xn, dn, h, k1)
         return xn, dn
 
     z_next, log = _step_exprs(f16, d, z, s, p, plant)
