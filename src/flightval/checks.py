@@ -186,9 +186,14 @@ def bound_settings(bounds: Mapping[str, Any]) -> dict[str, Any]:
     InputError
         For a key the ``[bounds]`` table does not have (the message lists the allowed keys).
     """
-    from flightval.scenario import SCHEMA
+    from flightval.scenario import SCHEMA, Key, Table
 
-    spec = SCHEMA.keys["bounds"].keys
+    bounds_table = SCHEMA.keys["bounds"]
+    assert isinstance(bounds_table, Table)
+    spec: dict[str, Key] = {}
+    for name, item in bounds_table.keys.items():
+        assert isinstance(item, Key), name  # [bounds] has only scalar and list keys
+        spec[name] = item
     unknown = sorted(set(bounds) - set(spec))
     if unknown:
         raise InputError(f"bounds {unknown}: unknown; allowed: {', '.join(spec)}")

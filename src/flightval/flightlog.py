@@ -74,10 +74,10 @@ import math
 import os
 import struct
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Generator, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Literal
 
 import numpy as np
 
@@ -318,8 +318,14 @@ class RunLogWriter:
         self.dt_s = float(dt_s)
         self.flush_every_s = float(flush_every_s)
         self._flush_steps = max(1, math.floor(flush_every_s / dt_s + 1e-9))
-        self.geodetic_origin = (
-            None if geodetic_origin is None else tuple(float(v) for v in geodetic_origin)
+        self.geodetic_origin: tuple[float, float, float] | None = (
+            None
+            if geodetic_origin is None
+            else (
+                float(geodetic_origin[0]),
+                float(geodetic_origin[1]),
+                float(geodetic_origin[2]),
+            )
         )
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = self.path.open("wb")
@@ -357,7 +363,7 @@ class RunLogWriter:
     def __enter__(self) -> RunLogWriter:
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> bool:
+    def __exit__(self, exc_type, exc, tb) -> Literal[False]:
         if exc_type is not None and not self._closed:
             try:
                 self.event(max(self._last_step, 0), "error", f"run aborted: {exc_type.__name__}")
@@ -859,7 +865,7 @@ def _decode_event(data: bytes, step: int, t_s: float) -> LogEvent:
 
 
 def _step_time(log_time: int, dt_s: float | None, dt_ns: int | None) -> tuple[int, float]:
-    if dt_ns:
+    if dt_ns and dt_s is not None:
         step = log_time // dt_ns
         return step, step * dt_s
     return log_time, log_time * 1e-9
@@ -1130,7 +1136,7 @@ def log_info(path: str | Path) -> LogInfo:
     )
 
 
-def _stream_records(stream: BinaryIO) -> Iterator[tuple[str, Any]]:
+def _stream_records(stream: BinaryIO) -> Generator[tuple[str, Any], None, str]:
     """Yield ("chunk", [records]) and ("record", record) until the data ends or breaks.
 
     The generator returns the reason it stopped ("footer" for a complete file).

@@ -280,7 +280,7 @@ def _split_longitudinal(evs: list[complex], score: dict) -> list[Mode]:
     of poles (a complex pair or two real poles) with the largest mean participation of
     alpha and q (short period), then of vt and theta (phugoid)."""
     reals = [ev for ev in evs if ev.imag == 0.0 or abs(ev.imag) <= 1e-9 * max(1.0, abs(ev))]
-    pairs = [(ev,) for ev in evs if ev not in reals]
+    pairs: list[tuple[complex, ...]] = [(ev,) for ev in evs if ev not in reals]
     pairs += [(reals[a], reals[b]) for a in range(len(reals)) for b in range(a + 1, len(reals))]
     modes: list[Mode] = []
     used: set[complex] = set()
@@ -350,7 +350,7 @@ def identify_modes(A, states: Sequence[str], zero_tol: float = 1e-12) -> tuple[M
         if li.imag < -1e-12 * max(1.0, abs(li)):
             continue  # the conjugate of a pair: keep the one with imag >= 0
         weights = {g: part[[j for j, c in enumerate(sub_cats) if c == g], i].sum() for g in groups}
-        reps.append((complex(li), max(weights, key=weights.get)))
+        reps.append((complex(li), max(weights, key=lambda g: weights[g])))
         sp = sum(part[j, i] for j, k in enumerate(keep) if _key(states[k]) in ("alpha", "q", "w"))
         ph = sum(part[j, i] for j, k in enumerate(keep) if _key(states[k]) in ("vt", "theta", "u"))
         score[complex(li)] = (sp, ph)

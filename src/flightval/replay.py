@@ -499,12 +499,12 @@ def plot_history(
     """
     check_replayable(log)
     limits = DEFAULT_SURFACE_LIMITS_DEG if surface_limits_deg is None else surface_limits_deg
-    panels: list[tuple[str, object]] = []
+    panels: list[tuple[str, tuple[str, str] | None]] = []
     if log.has(TOPIC_REFERENCE):
         for name in log.topics[TOPIC_REFERENCE]:
-            topic = next((tp for tp in RESPONSE_TOPICS if log.has(tp, name)), None)
-            if topic is not None:
-                panels.append(("track", (topic, name)))
+            resp_topic = next((tp for tp in RESPONSE_TOPICS if log.has(tp, name)), None)
+            if resp_topic is not None:
+                panels.append(("track", (resp_topic, name)))
     for tp, name in GUST_SIGNALS:
         if log.has(tp, name) and ("track", (tp, name)) not in panels:
             panels.append(("signal", (tp, name)))
@@ -515,6 +515,7 @@ def plot_history(
     fig, axes = _figure(len(panels))
     for ax, (kind, what) in zip(axes[:, 0], panels, strict=True):
         if kind == "track":
+            assert what is not None  # "track" panels always name a (topic, signal)
             topic, name = what
             y, label = _display(name, log.topics[topic][name])
             r, _ = _display(name, log.topics[TOPIC_REFERENCE][name])
@@ -523,6 +524,7 @@ def plot_history(
             ax.set_ylabel(label)
             ax.legend(loc="best", fontsize=8)
         elif kind == "signal":
+            assert what is not None  # "signal" panels always name a (topic, signal)
             topic, name = what
             y, label = _display(name, log.topics[topic][name])
             ax.plot(log.time_s[topic], y, lw=1.2)

@@ -192,12 +192,13 @@ class _Progress:
         raise_if_aborted()
         if self._progress is None:
             return raise_if_aborted
-        task = self._progress.add_task(name, total=max(total, 1))
+        progress = self._progress
+        task = progress.add_task(name, total=max(total, 1))
         if total == 0:
-            self._progress.update(task, completed=1)
+            progress.update(task, completed=1)
 
         def step() -> None:
-            self._progress.advance(task)
+            progress.advance(task)
             raise_if_aborted()
 
         return step
@@ -426,7 +427,7 @@ def _trim_points(sc: Scenario, models: list[str], prog: _Progress) -> list[Point
                 label=_point_label(cond.vt_fps, cond.alt_ft),
                 condition=cond,
                 trims={m: trims[m][i] for m in models},
-                lins={m: lins[m][i] for m in models if lins[m][i] is not None},
+                lins={m: lin for m in models if (lin := lins[m][i]) is not None},
             )
         )
     return points
@@ -572,7 +573,7 @@ def _schedules(sc, run_dir: Path, workers: int, prog, failures) -> tuple[list[di
 def _commands(sc: Scenario) -> list:
     from flightval.simulate import commands as cmd
 
-    out = []
+    out: list[cmd.Command] = []
     for c in sc["simulation"]["command"]:
         kind, sig, amp = c["kind"], c["channel"], c["amplitude"]
         if kind == "none" or amp == 0.0:
@@ -782,7 +783,7 @@ def _calm_response(sc: Scenario, p, model_name: str, model, flown, cfg, commands
         apply_policy(v.at(point=p.label, model=model_name), settings)
         for v in command_response_verdicts(tracking, steps, settings)
     ]
-    first = next((m for m in tracking if m["channel"] in steps), {})
+    first: dict[str, Any] = next((m for m in tracking if m["channel"] in steps), {})
     return {
         "log": str(path),
         "departed": res.departed,
@@ -988,7 +989,7 @@ def model_differences(points: list[PointRun], sims: list[SimRun]) -> list[dict]:
         tc, tj = p.trims.get("casadi"), p.trims.get("jsbsim")
         if tc is None or tj is None or not (tc.converged and tj.converged):
             continue
-        entry = {
+        entry: dict[str, Any] = {
             "point": p.label,
             "trim": {
                 "alpha_deg": (tj.x[1] - tc.x[1]) / DEG,
@@ -1368,15 +1369,15 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
             )
         )
     if result.model_differences:
-        rows = []
+        diff_rows = []
         for d in result.model_differences:
             t = d["trim"]
-            diffs = {}
+            diffs: dict[str, float] = {}
             for run in d["runs"]:
                 for sd in run["differences"]:
                     key = sd["name"]
                     diffs[key] = max(diffs.get(key, 0.0), sd["rms_difference"] or 0.0)
-            rows.append(
+            diff_rows.append(
                 (
                     d["point"],
                     t["alpha_deg"],
@@ -1400,7 +1401,7 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
                     "rms d alpha rad",
                     "rms d nz g",
                 ),
-                tuple(rows),
+                tuple(diff_rows),
                 caption="JSBSim minus CasADi: trims, and RMS differences of the closed-loop runs",
             )
         )
@@ -1467,12 +1468,12 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
         )
     if result.simulations:
         fig_dir = result.run_dir / "figures"
-        figs = []
+        sim_figs: list[Path] = []
         logs = [read_log(s.log_path) for s in result.simulations[:4]]
         for log in logs[:2]:
-            figs.append(plot_history(log, fig_dir))
+            sim_figs.append(plot_history(log, fig_dir))
         if len(logs) > 1:
-            figs.append(plot_overlay(logs, fig_dir))
+            sim_figs.append(plot_overlay(logs, fig_dir))
         consistency = [
             f"{s.point} {s.model} seed {s.seed}: linear predicted RMS "
             f"{_fmt(s.linear_rms.get('predicted_rms'))}, nonlinear measured "
@@ -1492,7 +1493,7 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
                 "Nonlinear simulation",
                 tuple(consistency + estimator),
                 tables=(tables[3],),
-                figures=tuple(figs),
+                figures=tuple(sim_figs),
             )
         )
     diff_tables = tuple(t for t in tables if t.caption.startswith("JSBSim minus"))

@@ -406,7 +406,7 @@ class CasadiTrimmer:
         par = np.array([condition.vt_fps, condition.alt_ft, condition.xcg, condition.gamma_rad,
                         condition.turn_rate_rps, condition.pull_up_rate_rps])  # fmt: skip
         lo, hi = self.bounds(condition)
-        best = None
+        best: tuple[np.ndarray, np.ndarray] | None = None
         total_iter = 0
         for z0 in self._starts(condition, warm_start):
             z, r, it = self._newton(kind, np.clip(z0, lo, hi), par, lo, hi)
@@ -415,6 +415,7 @@ class CasadiTrimmer:
                 best = (z, r)
             if np.max(np.abs(r)) < self.tol:
                 break
+        assert best is not None  # _starts always yields the cold starts
         z, r = best
         if np.max(np.abs(r)) >= self.tol:
             z_ls, r_ls, nfev = self._least_squares(kind, z, par, lo, hi)

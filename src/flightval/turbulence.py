@@ -208,7 +208,11 @@ def dryden_parameters(
         return low_altitude_laws(hh, W20_KT[level] * KT_TO_FPS)
 
     def high(hh: float) -> tuple[float, float, float, float]:
-        p = probability if probability is not None else LEVEL_PROBABILITY[level]
+        if probability is not None:
+            p = probability
+        else:
+            assert level is not None  # no probability: level is the checked intensity or "moderate"
+            p = LEVEL_PROBABILITY[level]
         s = poe_sigma_fps(hh, p)
         return s, s, HIGH_ALT_SCALE_FT, HIGH_ALT_SCALE_FT
 

@@ -116,7 +116,8 @@ def _level_abs(level_db: float | None, attenuation: float | None, what: str) -> 
         if not 0 < attenuation:
             raise InputError(f"{what}: attenuation={attenuation}; need > 0")
         return 1.0 / attenuation
-    return 10.0 ** (float(level_db) / 20.0)
+    assert level_db is not None
+    return 10.0 ** (level_db / 20.0)
 
 
 def low_frequency_bound(

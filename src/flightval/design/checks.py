@@ -22,7 +22,7 @@ def uncontrollable_modes(A, B, *, tol: float = 1e-9, only_unstable: bool = True)
     b = np.asarray(B, float).reshape(a.shape[0], -1)
     n = a.shape[0]
     out = []
-    scale = max(1.0, np.linalg.norm(a, 2), np.linalg.norm(b, 2))
+    scale = max(1.0, float(np.linalg.norm(a, 2)), float(np.linalg.norm(b, 2)))
     for lam in np.linalg.eigvals(a):
         if only_unstable and lam.real < -1e-9:
             continue

@@ -150,9 +150,9 @@ def necessary_conditions(A, B, C, K, Q, R, X) -> dict[str, float]:
     r2 = acl @ s + s @ acl.T + x
     kopt = np.linalg.solve(rr, b.T @ p @ s @ c.T) @ np.linalg.inv(c @ s @ c.T)
     return {
-        "lyapunov_P": float(np.linalg.norm(r1) / max(1.0, np.linalg.norm(q))),
-        "lyapunov_S": float(np.linalg.norm(r2) / max(1.0, np.linalg.norm(x))),
-        "gain": float(np.linalg.norm(k - kopt) / max(1.0, np.linalg.norm(k))),
+        "lyapunov_P": float(np.linalg.norm(r1) / max(1.0, float(np.linalg.norm(q)))),
+        "lyapunov_S": float(np.linalg.norm(r2) / max(1.0, float(np.linalg.norm(x)))),
+        "gain": float(np.linalg.norm(k - kopt) / max(1.0, float(np.linalg.norm(k)))),
     }
 
 

@@ -120,7 +120,8 @@ def pitch_rate_cas(
     }
     if gains is not None:
         k = np.asarray(gains, float).reshape(1, 3)
-        method, choice = "fixed-gain", {"how": "gains given by the user"}
+        method = "fixed-gain"
+        choice: dict[str, Any] = {"how": "gains given by the user"}
     else:
         k0 = np.array([[-0.0807, -0.475, 1.361]]) if K0 is None else np.reshape(K0, (1, 3))
         res = lq_output_feedback(

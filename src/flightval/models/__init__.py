@@ -55,7 +55,7 @@ def cached_model(name: str, aircraft: str | Path = "f16", **kw):
     functions are compiled and JSBSim data loaded once. A JSBSim FDM is not shared between
     threads: each thread gets its own.
     """
-    key = (name, str(aircraft), tuple(sorted(kw.items())))
+    key: tuple[object, ...] = (name, str(aircraft), tuple(sorted(kw.items())))
     if name == "jsbsim":
         key += (threading.get_ident(),)
     with _CACHE_LOCK:

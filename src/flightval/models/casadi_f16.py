@@ -137,7 +137,9 @@ def read_table(path: Path, *, named_rows: bool | None = None) -> Table:
             f"{path}:{header_line}: column breakpoints must increase; allowed: "
             f"{col_name} breakpoints in increasing order, each once"
         )
-    rows, values, seen = [], [], {}
+    rows: list[str] = []
+    values: list[list[float]] = []
+    seen: dict[str | float, int] = {}
     for line_no, rec in records[1:]:
         if len(rec) != len(header):
             raise InputError(
@@ -147,7 +149,7 @@ def read_table(path: Path, *, named_rows: bool | None = None) -> Table:
         if named_rows:
             if not label:
                 raise InputError(f"{path}:{line_no}: row, column 1: empty row name")
-            key: object = label
+            key: str | float = label
         else:
             key = _cell_number(
                 path, line_no, f"row {label!r}, column 1 ({row_name})", rec[0],
@@ -158,7 +160,7 @@ def read_table(path: Path, *, named_rows: bool | None = None) -> Table:
                 f"{path}:{line_no}: row {label!r}, column 1 ({row_name}): duplicate row (also "
                 f"on line {seen[key]}); allowed: each row once"
             )
-        if not named_rows and rows and key < float(rows[-1]):
+        if isinstance(key, float) and rows and key < float(rows[-1]):
             raise InputError(
                 f"{path}:{line_no}: row {label!r}, column 1 ({row_name}): breakpoints must "
                 f"increase down the file (after {rows[-1]!r}); allowed: increasing {row_name}"

@@ -380,9 +380,6 @@ class JSBSimF16:
         x0 = _read_state(self.fdm, origin=(0.0, 0.0))
         u0 = _read_controls(self.fdm)
         xdot = _state_derivative(self.fdm)
-        extra = {}
-        if "y" in TrimResult.__dataclass_fields__:
-            extra["y"] = _read_outputs(self.fdm)
         return TrimResult(
             converged=ok,
             cost=_trim_cost(xdot),
@@ -392,7 +389,7 @@ class JSBSimF16:
             model=self.name,
             message=message,
             xdot=xdot,
-            **extra,
+            y=_read_outputs(self.fdm),
         )
 
     # ---- linearisation
@@ -501,11 +498,11 @@ class JSBSimF16:
 
         steps_x = np.array([0.5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 0.0, 0.0, 10.0])
         jx = np.zeros((16, 12))
-        for j in np.flatnonzero(steps_x):
+        for ix in np.flatnonzero(steps_x):
             xp, xm = x0.copy(), x0.copy()
-            xp[j] += steps_x[j]
-            xm[j] -= steps_x[j]
-            jx[:, j] = (evaluate(xp, u0, zero_w) - evaluate(xm, u0, zero_w)) / (2 * steps_x[j])
+            xp[ix] += steps_x[ix]
+            xm[ix] -= steps_x[ix]
+            jx[:, ix] = (evaluate(xp, u0, zero_w) - evaluate(xm, u0, zero_w)) / (2 * steps_x[ix])
         ju = np.zeros((16, 4))
         for j, h in enumerate((0.005, 0.1, 0.1, 0.1)):
             up, um = u0.copy(), u0.copy()

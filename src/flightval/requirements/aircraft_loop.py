@@ -12,7 +12,7 @@ the controllers' measurements and the response variables the requirements use. C
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,13 @@ from flightval.linearize import Linearization
 from flightval.requirements.policy import RequirementSettings
 from flightval.requirements.verdict import RequirementVerdict
 from flightval.serialize import to_jsonable
+
+if TYPE_CHECKING:
+    from flightval.requirements.flying_qualities import (
+        FlyingModes,
+        FlyingQualities,
+        PitchLoesFit,
+    )
 
 __all__ = [
     "AIRFRAME_STATES",
@@ -168,6 +175,18 @@ _AXIS_MODES = {
 }
 
 
+def _without_modes(modes: FlyingModes, names: set[str]) -> FlyingModes:
+    """``modes`` with the flying modes in ``names`` (FlyingModes field names) set to None."""
+    return replace(
+        modes,
+        short_period=None if "short_period" in names else modes.short_period,
+        phugoid=None if "phugoid" in names else modes.phugoid,
+        dutch_roll=None if "dutch_roll" in names else modes.dutch_roll,
+        roll=None if "roll" in names else modes.roll,
+        spiral=None if "spiral" in names else modes.spiral,
+    )
+
+
 def point_flying_qualities(
     lin: Linearization,
     controller: LinearController,
@@ -192,6 +211,7 @@ def point_flying_qualities(
     """
     from flightval.requirements.flying_qualities import (
         assess_flying_qualities,
+        check_required_level,
         fit_pitch_loes,
         identify_flying_modes,
         loes_omega_grid,
@@ -211,20 +231,23 @@ def point_flying_qualities(
         )
     closed = {m for axis in ac.axes for m in _AXIS_MODES[axis]}
     opened = {m for modes_ in _AXIS_MODES.values() for m in modes_} - closed
-    kwargs = {
-        "n_alpha_g_per_rad": ac.n_alpha_g_per_rad,
-        "category": settings.flight_phase,
-        "required_level": settings.level,
-        "combat": settings.combat,
-    }
-    augmented = assess_flying_qualities(
-        replace(modes, **dict.fromkeys(opened)), loes=loes, **kwargs
-    )
+
+    def assess(judged: FlyingModes, loes_fit: PitchLoesFit | None = None) -> FlyingQualities:
+        return assess_flying_qualities(
+            judged,
+            loes=loes_fit,
+            n_alpha_g_per_rad=ac.n_alpha_g_per_rad,
+            category=settings.flight_phase,
+            required_level=check_required_level(settings.level),
+            combat=settings.combat,
+        )
+
+    augmented = assess(_without_modes(modes, opened), loes)
     open_fq = None
     verdicts = [v.at(point=point, model=model) for v in augmented.verdicts]
     present_open = [m for m in opened if getattr(modes, m) is not None]
     if present_open:
-        open_fq = assess_flying_qualities(replace(modes, **dict.fromkeys(closed)), **kwargs)
+        open_fq = assess(_without_modes(modes, closed))
         note = "bare-airframe mode: no flown controller closes this axis (reported, not judged)"
         verdicts += [
             replace(v.at(point=point, model=model), severity="warn", note=note)

@@ -56,6 +56,7 @@ __all__ = [
     "ShortPeriodLimits",
     "assess_flying_qualities",
     "cap_level",
+    "check_required_level",
     "control_anticipation_parameter",
     "dutch_roll_level",
     "dutch_roll_limits",
@@ -243,16 +244,31 @@ SPIRAL_T_DOUBLE_MIN_S: Mapping[str, Mapping[int, float]] = MappingProxyType({
 EQUIVALENT_DELAY_MAX_S: Mapping[int, float] = MappingProxyType({1: 0.10, 2: 0.20, 3: 0.25})
 
 
-def _check_category(category: str) -> str:
+_CATEGORY_OF: dict[str, Category] = {"A": "A", "B": "B", "C": "C"}
+_REQUIRED_LEVEL_OF: dict[int, RequiredLevel] = {1: 1, 2: 2, 3: 3}
+
+
+def _check_category(category: str) -> Category:
     if category not in _CATEGORIES:
         raise InputError(f"category={category!r}; allowed: 'A', 'B', 'C'")
-    return category
+    return _CATEGORY_OF[category]
 
 
-def _check_level(level: int) -> int:
+def _check_level(level: int) -> RequiredLevel:
     if level not in _LEVELS:
         raise InputError(f"required_level={level!r}; allowed: 1, 2, 3")
-    return int(level)
+    return _REQUIRED_LEVEL_OF[int(level)]
+
+
+def check_required_level(level: int) -> RequiredLevel:
+    """``level`` as a required Level 1, 2 or 3.
+
+    Raises
+    ------
+    InputError
+        For any other value.
+    """
+    return _check_level(level)
 
 
 def _first_level(meets: Callable[[int], bool]) -> Level:
@@ -336,7 +352,7 @@ def short_period_level(
     if n_alpha_g_per_rad is not None:
         cap = control_anticipation_parameter(wn_rps, n_alpha_g_per_rad)
         levels.append(cap_level(cap, category))
-    return max(levels)  # type: ignore[return-value]
+    return max(levels)
 
 
 def phugoid_level(zeta: float, t_double_s: float | None = None) -> Level:
@@ -401,7 +417,7 @@ def dutch_roll_level(
     wn_rps: float, zeta: float, category: Category = "A", combat: bool = False
 ) -> Level:
     """Worst Level of ζd, ζd ωd and ωd, MIL-F-8785C 3.3.1.1, Table VI (Class IV)."""
-    return max(  # type: ignore[return-value]
+    return max(
         dutch_roll_zeta_level(zeta, category, combat),
         dutch_roll_zeta_wn_level(float(zeta) * float(wn_rps), category),
         dutch_roll_wn_level(wn_rps, category),
@@ -739,7 +755,7 @@ def identify_flying_modes(
         return min(named, key=lambda m: abs(m.eigenvalue - ref)).name
 
     def choose(
-        mode: str, states: Sequence[str], sets: list[tuple[int, ...]], phugoid: bool = False
+        mode: str, states: Sequence[str], sets: Sequence[tuple[int, ...]], phugoid: bool = False
     ) -> FlyingMode:
         label = _label(states, present)
         free = [s for s in sets if not used.intersection(s)]
@@ -1075,9 +1091,9 @@ def fit_pitch_loes(
         hi.append(math.log(1e4))
     lb, ub = np.array([*lo, 0.0]), np.array([*hi, 1.0])
     best: tuple[float, np.ndarray, complex] | None = None
-    for _, z0, sign_j in starts[: max(1, int(n_local))]:
+    for _, z_start, sign_j in starts[: max(1, int(n_local))]:
         sol = least_squares(
-            fun, np.clip(z0, lb, ub), jac=jac, bounds=(lb, ub), method="trf", args=(sign_j,),
+            fun, np.clip(z_start, lb, ub), jac=jac, bounds=(lb, ub), method="trf", args=(sign_j,),
             ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=1000,
         )  # fmt: skip
         m = float(np.sum(sol.fun**2))
@@ -1277,7 +1293,7 @@ def flying_qualities_verdicts(
                 note=note(name, t2, "Level 3 bounds the time to double, not ζp"), details=dets,
             ))  # fmt: skip
     if dutch_roll_wn_rps is not None or dutch_roll_zeta is not None:
-        dr = dutch_roll_limits(cat, req, combat)  # type: ignore[arg-type]
+        dr = dutch_roll_limits(cat, req, combat)
         where = _where(cat, req, combat)
         src = f"MIL-F-8785C 3.3.1.1, Table VI {where}"
         wn = math.nan if dutch_roll_wn_rps is None else float(dutch_roll_wn_rps)

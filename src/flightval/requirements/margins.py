@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, TypeGuard
 
 import numpy as np
 import scipy.optimize
@@ -618,12 +618,16 @@ def _phase_verdict(m: BrokenLoopMargins, req: MarginRequirements) -> Requirement
     )
 
 
-def _check_points(points: Sequence[str]) -> tuple[str, ...]:
+def _is_loop_point(p: str) -> TypeGuard[LoopPoint]:
+    return p in ("input", "output")
+
+
+def _check_points(points: Sequence[str]) -> tuple[LoopPoint, ...]:
     pts = (points,) if isinstance(points, str) else tuple(points)
-    bad = [p for p in pts if p not in ("input", "output")]
-    if bad or not pts:
+    checked = tuple(p for p in pts if _is_loop_point(p))
+    if len(checked) != len(pts) or not pts:
         raise InputError(f"margin loop points {list(pts)}; allowed: 'input', 'output'")
-    return pts
+    return checked
 
 
 def margin_verdicts(

@@ -63,7 +63,7 @@ def plot_margin_map(result, path: Path) -> Path:
         lc.set_array(np.array([_finite_db(v) for v in pair_margin.values()]))
         ax.add_collection(lc)
         fig.colorbar(lc, ax=ax, label="worst bound margin [dB] (clipped ±20)")
-    node_margin = {}
+    node_margin: dict[tuple[float, float], float] = {}
     for p in result.pairs:
         node_margin[p.i] = min(node_margin.get(p.i, math.inf), p.worst_margin_db)
     ok = [pt for pt in result.points if pt.ok]

@@ -479,10 +479,11 @@ class CompiledLoop:
         zf = np.empty(d.n_carry)
         logs = np.empty(c * d.n_log)
         buf, trigger = self.function.buffer()
+        # casadi's stub requires ``size``, but its SWIG typemap takes it from the buffer
         for i, arr in enumerate((z, block, par_v)):
-            buf.set_arg(i, memoryview(arr))
-        buf.set_res(0, memoryview(zf))
-        buf.set_res(1, memoryview(logs))
+            buf.set_arg(i, arr.data)  # type: ignore[call-arg]
+        buf.set_res(0, zf.data)  # type: ignore[call-arg]
+        buf.set_res(1, logs.data)  # type: ignore[call-arg]
         block2d = block.reshape(c, d.n_seq)
         logs2d = logs.reshape(c, d.n_log)
         done = 0
@@ -545,7 +546,7 @@ def loop_dims(stations: Stations, cfg: SimConfig) -> LoopDims:
         kv,
         ka,
         cfg.sensors.delay_samples,
-        cfg.plant_substeps,
+        cfg.plant_substep_count,
         "throttle" in stations.commands,
     )
 
@@ -604,12 +605,14 @@ def run_casadi_loop(
     dep = parts["dep"][:, 0] > 0.5
     departed = bool(dep.any())
     k_dep = int(np.argmax(dep)) if departed else None
-    keep = (k_dep + 1) if departed else done
-    out = {k: v[:keep] for k, v in parts.items()}
+    keep = done if k_dep is None else k_dep + 1
+    out: dict[str, object] = {k: v[:keep] for k, v in parts.items()}
     out.update(
         departed=departed,
         k_departure=k_dep,
-        reason=DEPARTURE_REASONS.get(round(float(parts["code"][k_dep, 0]))) if departed else None,
+        reason=(
+            None if k_dep is None else DEPARTURE_REASONS.get(round(float(parts["code"][k_dep, 0])))
+        ),
         wall_time_s=wall,
         jit=loop.jit,
         build_time_s=loop.build_time_s,

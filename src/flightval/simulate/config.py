@@ -147,12 +147,13 @@ class SimConfig:
                 "value > 0 s"
             )
         auto = max(1, math.ceil(self.dt_s / self.max_plant_step_s - 1e-9))
-        for name in ("plant_substeps", "jsbsim_substeps"):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, auto)
+        plant = auto if self.plant_substeps is None else self.plant_substeps
+        jsb = auto if self.jsbsim_substeps is None else self.jsbsim_substeps
+        object.__setattr__(self, "plant_substeps", plant)
+        object.__setattr__(self, "jsbsim_substeps", jsb)
         if not self.duration_s > 0:
             raise InputError(f"simulation duration_s {self.duration_s!r}: allowed > 0 s")
-        if self.plant_substeps < 1 or self.jsbsim_substeps < 1 or self.sensors.delay_samples < 0:
+        if plant < 1 or jsb < 1 or self.sensors.delay_samples < 0:
             raise InputError("plant_substeps and jsbsim_substeps >= 1, delay_samples >= 0")
         if self.discretisation not in ("zoh", "tustin"):
             raise InputError(
@@ -164,14 +165,28 @@ class SimConfig:
         return round(self.duration_s / self.dt_s)
 
     @property
+    def plant_substep_count(self) -> int:
+        """``plant_substeps`` as resolved by the constructor (never None)."""
+        if self.plant_substeps is None:  # unreachable: __post_init__ resolves it
+            raise AssertionError("plant_substeps unresolved")
+        return self.plant_substeps
+
+    @property
+    def jsbsim_substep_count(self) -> int:
+        """``jsbsim_substeps`` as resolved by the constructor (never None)."""
+        if self.jsbsim_substeps is None:  # unreachable: __post_init__ resolves it
+            raise AssertionError("jsbsim_substeps unresolved")
+        return self.jsbsim_substeps
+
+    @property
     def plant_step_s(self) -> float:
         """The CasADi model's RK4 integration step [s]."""
-        return self.dt_s / self.plant_substeps
+        return self.dt_s / self.plant_substep_count
 
     @property
     def jsbsim_step_s(self) -> float:
         """JSBSim's integration step [s] (its FDM's dt)."""
-        return self.dt_s / self.jsbsim_substeps
+        return self.dt_s / self.jsbsim_substep_count
 
     def to_dict(self) -> dict:
         return {

@@ -20,17 +20,23 @@ import sys
 import time
 import traceback
 import uuid
+from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from flightval.abort import RunAborted, abort_requested, install_worker_handlers, worker_busy
 from flightval.design.controller import LinearController
 from flightval.simulate.commands import Command
 from flightval.simulate.config import SimConfig
-from flightval.trim import FlightCondition
+from flightval.trim import FlightCondition, TrimResult
 from flightval.turbulence import DrydenParameters, child_seed
 
 _TRIMS: dict[tuple, object] = {}
+
+
+#: A picklable ``(model, trim) -> LinearController`` design recipe (any model backend).
+ControllerFactory = Callable[[Any, TrimResult], LinearController]
 
 
 @dataclass(frozen=True)
@@ -55,7 +61,7 @@ class MonteCarloCase:
 
     case_id: str
     condition: FlightCondition
-    controller: object
+    controller: LinearController | ControllerFactory
     seed: object = 0
     model: str = "casadi"
     overrides: dict = field(default_factory=dict)
@@ -205,11 +211,13 @@ def run_case(case: MonteCarloCase) -> dict:
             trim = _trim(jsb, {}, cond)
             if not trim.converged:
                 raise RuntimeError(f"JSBSim trim did not converge: {trim.message}")
-            ctrl = case.controller
-            if not isinstance(ctrl, LinearController):
+            design = case.controller
+            if isinstance(design, LinearController):
+                ctrl = design
+            else:
                 # designed on the CasADi model at the same condition, flown on JSBSim
                 cas = _casadi_model({})
-                ctrl = ctrl(cas, _trim(cas, {}, cond))
+                ctrl = design(cas, _trim(cas, {}, cond))
             gust = None
             if case.turbulence is not None:
                 gust = make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
@@ -258,7 +266,9 @@ def run_batch(cases: list[MonteCarloCase]) -> list[dict]:
                     raise RunAborted(stopped)
                 out.append(run_case(c))
     except RunAborted as exc:  # the records finished before the stop go back with it
-        exc.records = out
+        # an attribute of this module's own (not declared by RunAborted), read by
+        # _collect_stopped with getattr
+        setattr(exc, "records", out)  # noqa: B010
         raise
     return out
 
@@ -403,7 +413,7 @@ def run_monte_carlo(
     cases = list(cases)
     t0 = time.perf_counter()
     client = stop_event = None
-    own_pool = False
+    pool: ProcessPoolExecutor | None = None  # the pool made (and shut down) here
     kind = "given"
     if scheduler is not None:
         from distributed import Client, Event
@@ -416,13 +426,12 @@ def run_monte_carlo(
         kind = f"dask {scheduler}"
     elif executor is None and workers != 0:
         n_workers = workers or os.cpu_count() or 1
-        executor = ProcessPoolExecutor(
+        executor = pool = ProcessPoolExecutor(
             max_workers=n_workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=warm_worker,
             initargs=(cases[0] if cases else None,),
         )
-        own_pool = True
         kind = "process pool (spawn)"
     else:
         n_workers = workers or 1
@@ -480,8 +489,8 @@ def run_monte_carlo(
         if bar:
             bar.stop()
             bar = None
-        if own_pool:
-            _stop_pool(executor, futures)
+        if pool is not None:
+            _stop_pool(pool, futures)
             _collect_stopped(futures, records)
         elif client is not None:  # the Dask executor made here
             _stop_dask(executor, futures, stop_event)
@@ -490,20 +499,20 @@ def run_monte_carlo(
             for f in futures:
                 f.cancel()
         workers_out = None if executor is None and workers == 0 else n_workers
-        try:
-            exc.monte_carlo = _partial(records, cases, t0, kind, workers_out)
+        try:  # any exception carries the partial records out (read with getattr)
+            setattr(exc, "monte_carlo", _partial(records, cases, t0, kind, workers_out))  # noqa: B010
         except AttributeError:
             pass
         raise
     finally:
         if bar:
             bar.stop()
-        if own_pool and not stopped:
-            executor.shutdown(wait=True)
+        if pool is not None and not stopped:
+            pool.shutdown(wait=True)
         if client is not None:
             client.close()
     return MonteCarloResult(
-        tuple(records),
+        tuple(r for r in records if r is not None),  # every batch has filled its slots
         time.perf_counter() - t0,
         kind,
         None if executor is None and workers == 0 else n_workers,

@@ -351,7 +351,7 @@ def simulate_jsbsim(
         if code:
             departed, reason, k_done = True, DEPARTURE_REASONS[code], k + 1
             break
-        for _ in range(cfg.jsbsim_substeps):
+        for _ in range(cfg.jsbsim_substep_count):
             # the body-axis gust is held over the period as in the CasADi loop: re-written at
             # every JSBSim step, as JSBSim's NED gust at the current attitude
             sess.set_gust_body_fps(*gust_arr[k, :3])

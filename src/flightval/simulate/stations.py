@@ -113,7 +113,7 @@ def trim_signals(trim: TrimResult, y_trim_outputs: np.ndarray) -> dict[str, floa
 
 def build_stations(
     controller: LinearController | ControllerSchedule,
-    trims_outputs: list[tuple[TrimResult, np.ndarray]] | None,
+    trims_outputs: list[tuple[TrimResult, np.ndarray]],
     dt_s: float,
     method: str,
 ) -> Stations:
@@ -157,8 +157,8 @@ def build_stations(
     for i, m in enumerate(c0.measurements):
         S_meas[i, SIGNAL_NAMES.index(m)] = 1.0
     S_cmd = np.zeros((len(INPUT_NAMES), len(c0.commands)))
-    for j, c in enumerate(c0.commands):
-        S_cmd[INPUT_NAMES.index(c), j] = 1.0
+    for j, cmd in enumerate(c0.commands):
+        S_cmd[INPUT_NAMES.index(cmd), j] = 1.0
     return Stations(
         vt_grid_fps=vt_grid,
         alt_grid_ft=alt_grid,
