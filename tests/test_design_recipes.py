@@ -9,6 +9,7 @@ import pytest
 import scipy.signal
 
 from flightval.design import recipes
+from flightval.design.aoa_estimator import aoa_plant
 from flightval.design.controller import LinearController
 from flightval.design.lqg import match_eigenvalues
 from flightval.errors import InputError
@@ -368,7 +369,7 @@ def test_gust_shaping_filter_in_the_aoa_plant(lin):
     # filter H(s), computed here from the Linearization and the filter separately.
     from flightval.design.plant import dryden_vertical_filter
 
-    p = recipes.aoa_plant(lin, sigma_fps=10.0, scale_ft=1750.0)
+    p = aoa_plant(lin, sigma_fps=10.0, scale_ft=1750.0)
     si = [lin.states.index(s) for s in ("alpha", "q")]
     iw = lin.wind_inputs.index("w_w")
     inz = lin.outputs.index("nz")

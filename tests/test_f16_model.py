@@ -6,10 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from flightval.aircraft import resolve_aircraft_dir
+from flightval.aircraft import read_table, resolve_aircraft_dir
 from flightval.errors import InputError
 from flightval.models import get_model
-from flightval.models.casadi_f16 import CasadiF16, read_table
+from flightval.models.casadi_f16 import CasadiF16
 
 # Stevens, Lewis & Johnson, 3rd ed., Table 3.5-2: state-derivative check case.
 X_352 = [500, 0.5, -0.2, -1, 1, -1, 0.7, -0.8, 0.9, 1000, 900, 10000, 90]

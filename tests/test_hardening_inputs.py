@@ -20,13 +20,8 @@ import numpy as np
 import pytest
 
 from flightval.aircraft import check_aircraft_data, resolve_aircraft_dir
-from flightval.design.recipes import (
-    RECIPE_PARAMS,
-    RECIPES,
-    RecipeParameterError,
-    check_recipe_params,
-    validate_recipe,
-)
+from flightval.design.recipe_params import RECIPE_PARAMS, RecipeParameterError
+from flightval.design.recipes import RECIPES, check_recipe_params, validate_recipe
 from flightval.errors import InputError
 from flightval.run import check_scheduler
 from flightval.scenario import load_scenario

@@ -204,7 +204,8 @@ def test_sigterm_during_monte_carlo_on_a_process_pool(tmp_path):
 
 
 def _c_handlers() -> dict[int, int]:
-    """The C-level handler address of SIGINT and SIGTERM (sigaction; Linux x86-64 layout)."""
+    """The C-level handler address of SIGINT and SIGTERM (glibc's struct sigaction: the
+    handler is its first member on every Linux architecture; only that member is read)."""
     import ctypes
 
     class Sigaction(ctypes.Structure):
@@ -220,10 +221,6 @@ def _c_handlers() -> dict[int, int]:
     return out
 
 
-@pytest.mark.skipif(
-    not sys.platform.startswith("linux") or os.uname().machine != "x86_64",
-    reason="sigaction layout",
-)
 def test_models_and_jit_leave_the_abort_handlers_in_place(f16, nominal_trim):
     """Neither JSBSim nor CasADi (trim, linearisation, the JIT compile) installs its own
     SIGINT/SIGTERM handler, at the Python or the C level: what flightval run installs first

@@ -9,8 +9,9 @@ import pytest
 
 from flightval.analysis.uncertainty import parameter_variation
 from flightval.design.controller import closed_loop_a
+from flightval.design.lateral_ltr import lateral_plant
 from flightval.design.plant import physical_plant, plant_template
-from flightval.design.recipes import design_recipe, lateral_plant
+from flightval.design.recipes import design_recipe
 from flightval.schedule import ScheduleSettings, run_schedule
 from flightval.schedule.points import get_cached_model, trim_and_linearize
 from flightval.serialize import to_jsonable

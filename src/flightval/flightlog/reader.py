@@ -1,0 +1,308 @@
+"""Reading run logs: :func:`read_log` (-> :class:`LogData`), :func:`iter_log` (message by
+message, :class:`LogSample`), :func:`find_logs` and :func:`iter_logs` (files and folders)."""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flightval.errors import InputError
+from flightval.flightlog.schema import (
+    _LEVEL_NAMES,
+    DATA_TOPICS,
+    FOXGLOVE_TOPICS,
+    LOG_META_NAME,
+    TOPIC_EVENTS,
+    TOPIC_FIX,
+    TOPIC_POSE,
+    _check_magic,
+)
+
+
+@dataclass(frozen=True)
+class LogEvent:
+    """An event of a run: time [s], step, level ("info", "warning", "error") and text."""
+
+    t_s: float
+    step: int
+    level: str
+    text: str
+
+    def to_dict(self) -> dict:
+        return {"t_s": self.t_s, "step": self.step, "level": self.level, "text": self.text}
+
+
+@dataclass(frozen=True)
+class LogData:
+    """A run log read back into numpy arrays.
+
+    Attributes
+    ----------
+    path : the file read
+    dt_s : sample time [s] (None for a log not written by flightval)
+    topics : topic -> field -> values (float64, one per message)
+    time_s : topic -> message times [s] (``step * dt_s``)
+    steps : topic -> integer sample counters
+    metadata : MCAP metadata records, name -> {key: value}
+    events : the /events log messages in time order
+    attachments : names of the attachments
+    """
+
+    path: str
+    dt_s: float | None
+    topics: dict[str, dict[str, np.ndarray]]
+    time_s: dict[str, np.ndarray]
+    steps: dict[str, np.ndarray]
+    metadata: dict[str, dict[str, str]]
+    events: tuple[LogEvent, ...]
+    attachments: tuple[str, ...] = ()
+
+    def has(self, topic: str, name: str | None = None) -> bool:
+        """Whether the log holds the topic (and the field)."""
+        return topic in self.topics and (name is None or name in self.topics[topic])
+
+    def field(self, topic: str, name: str) -> np.ndarray:
+        """Values of one field; InputError naming what the log holds when it is missing."""
+        if topic not in self.topics:
+            raise InputError(
+                f"{self.path}: no topic {topic}; the log has {', '.join(self.topics) or 'none'}"
+            )
+        if name not in self.topics[topic]:
+            raise InputError(
+                f"{self.path}: topic {topic} has no field {name!r}; it has "
+                f"{', '.join(self.topics[topic])}"
+            )
+        return self.topics[topic][name]
+
+    @property
+    def run(self) -> dict[str, str]:
+        """The "run" metadata record (scenario, point, model, seed, ...), empty if absent."""
+        return dict(self.metadata.get("run", {}))
+
+    def label(self) -> str:
+        """Short label for tables and legends: model and seed when known, else the file stem."""
+        run = self.run
+        if "model" in run or "seed" in run:
+            return f"{run.get('model', '?')} seed {run.get('seed', '?')}"
+        return Path(self.path).stem
+
+    def to_dict(self) -> dict:
+        return {
+            "path": self.path,
+            "dt_s": self.dt_s,
+            "topics": {t: {f: v.tolist() for f, v in fs.items()} for t, fs in self.topics.items()},
+            "time_s": {t: v.tolist() for t, v in self.time_s.items()},
+            "metadata": self.metadata,
+            "events": [e.to_dict() for e in self.events],
+            "attachments": list(self.attachments),
+        }
+
+
+@dataclass(frozen=True)
+class LogSample:
+    """One message of a streamed log: topic, step, time [s] and field values."""
+
+    topic: str
+    step: int
+    t_s: float
+    values: dict[str, float]
+
+
+def _open_seeking(path: Path):
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    _check_magic(path)
+    stream = path.open("rb")
+    try:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+    except (McapError, struct.error, ValueError, EOFError) as exc:
+        stream.close()
+        raise InputError(
+            f"{path}: the MCAP file is truncated or damaged ({exc}); salvage it with "
+            f"`flightval log recover {path} -o FIXED.mcap`"
+        ) from None
+    if summary is None:
+        stream.close()
+        raise InputError(
+            f"{path}: the MCAP file has no summary (truncated?); salvage it with "
+            f"`flightval log recover {path} -o FIXED.mcap`"
+        )
+    return stream, reader, summary
+
+
+def _metadata(reader) -> dict[str, dict[str, str]]:
+    return {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+
+
+def _time_base(metadata: Mapping[str, Mapping[str, str]]) -> tuple[float | None, int | None]:
+    log_meta = metadata.get(LOG_META_NAME, {})
+    try:
+        return float(log_meta["dt_s"]), int(log_meta["dt_ns"])
+    except (KeyError, ValueError):
+        return None, None
+
+
+def _decode_values(data: bytes) -> dict[str, float]:
+    obj = json.loads(data)
+    return {k: (math.nan if v is None else float(v)) for k, v in obj.items()}
+
+
+def _decode_event(data: bytes, step: int, t_s: float) -> LogEvent:
+    obj = json.loads(data)
+    level = _LEVEL_NAMES.get(int(obj.get("level", 2)), "info")
+    return LogEvent(t_s=t_s, step=step, level=level, text=str(obj.get("message", "")))
+
+
+def _step_time(log_time: int, dt_s: float | None, dt_ns: int | None) -> tuple[int, float]:
+    if dt_ns and dt_s is not None:
+        step = log_time // dt_ns
+        return step, step * dt_s
+    return log_time, log_time * 1e-9
+
+
+def iter_log(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[LogSample]:
+    """Stream the data messages of a log in time order (chunk by chunk, little memory).
+
+    Parameters
+    ----------
+    path : the .mcap file
+    topics : data topics to yield (default: every data topic; events and pose are skipped)
+    """
+    path = Path(path)
+    stream, reader, _summary = _open_seeking(path)
+    with stream:
+        dt_s, dt_ns = _time_base(_metadata(reader))
+        wanted = None if topics is None else list(topics)
+        for _schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
+            if channel.topic in FOXGLOVE_TOPICS:
+                continue
+            step, t_s = _step_time(message.log_time, dt_s, dt_ns)
+            yield LogSample(channel.topic, step, t_s, _decode_values(message.data))
+
+
+def read_log(path: str | Path, topics: Iterable[str] | None = None) -> LogData:
+    """Read a run log into numpy arrays by topic and field.
+
+    Parameters
+    ----------
+    path : the .mcap file
+    topics : the data topics to read (default: all); each must be in the log
+
+    Raises
+    ------
+    InputError : not an MCAP file, truncated, no messages, or a requested topic missing
+    """
+    path = Path(path)
+    stream, reader, summary = _open_seeking(path)
+    with stream:
+        metadata = _metadata(reader)
+        dt_s, dt_ns = _time_base(metadata)
+        present = {ch.topic for ch in summary.channels.values()}
+        n_messages = summary.statistics.message_count if summary.statistics else None
+        if not present or n_messages == 0:
+            raise InputError(f"{path}: the log holds no messages")
+        wanted = None if topics is None else list(topics)
+        if wanted is not None:
+            missing = [t for t in wanted if t not in present]
+            if missing:
+                raise InputError(
+                    f"{path}: topic(s) {', '.join(missing)} not in the log; it has "
+                    f"{', '.join(sorted(present))}"
+                )
+        if wanted is None:
+            query = sorted(present - {TOPIC_POSE, TOPIC_FIX})
+        else:
+            query = [*wanted, TOPIC_EVENTS]
+        names: dict[str, tuple[str, ...]] = {}
+        rows: dict[str, list[tuple]] = {}
+        times: dict[str, list[int]] = {}
+        events: list[LogEvent] = []
+        # file order (flightval writes in time order); sorted by log time per topic below,
+        # which is much faster than the reader's merged log-time order
+        for _schema, channel, message in reader.iter_messages(topics=query, log_time_order=False):
+            topic = channel.topic
+            if topic == TOPIC_EVENTS:
+                step, t_s = _step_time(message.log_time, dt_s, dt_ns)
+                events.append(_decode_event(message.data, step, t_s))
+                continue
+            if topic in (TOPIC_POSE, TOPIC_FIX):
+                continue
+            obj = json.loads(message.data)
+            keys = names.setdefault(topic, tuple(obj))
+            if len(obj) != len(keys) or tuple(obj) != keys:
+                raise InputError(
+                    f"{path}: topic {topic} changes its fields at log time {message.log_time} ns"
+                )
+            rows.setdefault(topic, []).append(tuple(obj.values()))
+            times.setdefault(topic, []).append(message.log_time)
+        attachments = tuple(a.name for a in reader.iter_attachments())
+    if not rows:
+        raise InputError(
+            f"{path}: no data topics in the log (expected some of {', '.join(DATA_TOPICS)})"
+        )
+    topics_out: dict[str, dict[str, np.ndarray]] = {}
+    step_arrays: dict[str, np.ndarray] = {}
+    time_s: dict[str, np.ndarray] = {}
+    for topic, table in rows.items():
+        log_time = np.asarray(times[topic], dtype=np.int64)
+        values = np.array(table, dtype=float).reshape(len(table), len(names[topic]))
+        if np.any(np.diff(log_time) < 0):
+            order = np.argsort(log_time, kind="stable")
+            log_time, values = log_time[order], values[order]
+        if dt_ns:
+            step_arrays[topic] = log_time // dt_ns
+            time_s[topic] = step_arrays[topic] * dt_s
+        else:
+            step_arrays[topic] = log_time
+            time_s[topic] = log_time * 1e-9
+        topics_out[topic] = {
+            name: np.ascontiguousarray(values[:, i]) for i, name in enumerate(names[topic])
+        }
+    events.sort(key=lambda e: e.step)
+    return LogData(
+        path=str(path),
+        dt_s=dt_s,
+        topics=topics_out,
+        time_s=time_s,
+        steps=step_arrays,
+        metadata=metadata,
+        events=tuple(events),
+        attachments=attachments,
+    )
+
+
+def find_logs(paths: Iterable[str | Path]) -> list[Path]:
+    """Expand files and folders (their ``*.mcap``, sorted) into a list of log files."""
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            logs = sorted(p.glob("*.mcap"))
+            if not logs:
+                raise InputError(f"{p}: folder holds no .mcap logs")
+            found += logs
+        elif p.exists():
+            found.append(p)
+        else:
+            raise InputError(f"{p}: no such log file or folder")
+    if not found:
+        raise InputError("no logs given (expected LOG.mcap files or folders of them)")
+    return found
+
+
+def iter_logs(
+    paths: str | Path | Iterable[str | Path], topics: Iterable[str] | None = None
+) -> Iterator[LogData]:
+    """Read logs one at a time from files and folders (only one log in memory at once)."""
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    wanted = None if topics is None else tuple(topics)
+    for p in find_logs(paths):
+        yield read_log(p, wanted)

@@ -1,0 +1,95 @@
+"""Run-log contract: MCAP magic, format name, topic names, contract field names, event
+levels, unit constants and :func:`log_file_name` (the format is described in
+:mod:`flightval.flightlog`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from flightval.errors import InputError
+from flightval.paths import safe_component
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+LOG_FORMAT = "flightval-log/1"
+LOG_META_NAME = "flightval_log"
+
+TOPIC_STATE = "/aircraft/state"
+TOPIC_OUTPUTS = "/aircraft/outputs"
+TOPIC_COMMAND = "/controls/command"
+TOPIC_SURFACE = "/controls/surface"
+TOPIC_CONTROLLER_STATE = "/controller/state"
+TOPIC_GAINS = "/controller/gains"
+TOPIC_REFERENCE = "/reference"
+TOPIC_GUST = "/gust"
+TOPIC_MEASURED = "/sensors/measured"
+TOPIC_NOISE = "/sensors/noise"
+TOPIC_EVENTS = "/events"
+TOPIC_POSE = "/aircraft/pose"
+TOPIC_FIX = "/aircraft/fix"
+
+#: The data topics of the contract, in the order a log lists them.
+DATA_TOPICS: tuple[str, ...] = (
+    TOPIC_STATE,
+    TOPIC_OUTPUTS,
+    TOPIC_COMMAND,
+    TOPIC_SURFACE,
+    TOPIC_CONTROLLER_STATE,
+    TOPIC_GAINS,
+    TOPIC_REFERENCE,
+    TOPIC_GUST,
+    TOPIC_MEASURED,
+    TOPIC_NOISE,
+)
+#: Fields of the topics whose fields the contract fixes (the others carry named states/gains).
+CONTRACT_FIELDS: dict[str, tuple[str, ...]] = {
+    TOPIC_STATE: (
+        "vt_fps", "alpha_rad", "beta_rad", "phi_rad", "theta_rad", "psi_rad",
+        "p_rps", "q_rps", "r_rps", "north_ft", "east_ft", "alt_ft", "power_pct",
+    ),
+    TOPIC_OUTPUTS: ("nz_g", "ny_g", "qbar_psf", "mach"),
+    TOPIC_COMMAND: ("throttle", "elevator_deg", "aileron_deg", "rudder_deg"),
+    TOPIC_SURFACE: ("elevator_deg", "aileron_deg", "rudder_deg"),
+    TOPIC_GUST: ("u_w_fps", "v_w_fps", "w_w_fps", "p_w_rps", "q_w_rps", "r_w_rps"),
+}  # fmt: skip
+#: Topics the writer derives for Foxglove (not returned as data by :func:`read_log`).
+FOXGLOVE_TOPICS: tuple[str, ...] = (TOPIC_EVENTS, TOPIC_POSE, TOPIC_FIX)
+
+EVENT_LEVELS: dict[str, int] = {"info": 2, "warning": 3, "error": 4}
+_LEVEL_NAMES: dict[int, str] = {
+    0: "info",
+    1: "info",
+    2: "info",
+    3: "warning",
+    4: "error",
+    5: "error",
+}
+
+FT2M = 0.3048
+
+
+def log_file_name(scenario: str, point: str, model: str, seed: int | str) -> str:
+    """File name of a run log that says scenario, point, model and seed.
+
+    Each part goes through ``flightval.paths.safe_component`` (characters other than letters,
+    digits, ``.``, ``-`` and ``+`` become ``_``, at most 64 characters; "none" when nothing is
+    left) so the name is safe on every file system, e.g.
+    ``log_file_name("pitch step", "vt502_h0", "casadi", 7)``
+    -> ``"pitch_step__vt502_h0__casadi__seed7.mcap"``.
+    """
+
+    def clean(text: object) -> str:
+        try:
+            return safe_component(text)
+        except ValueError:
+            return "none"
+
+    return f"{clean(scenario)}__{clean(point)}__{clean(model)}__seed{clean(seed)}.mcap"
+
+
+def _check_magic(path: Path) -> None:
+    if not path.is_file():
+        raise InputError(f"{path}: no such log file (expected an .mcap file)")
+    with path.open("rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise InputError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
