@@ -94,7 +94,8 @@ class SimRun:
     @property
     def verdicts(self) -> tuple[RequirementVerdict, ...]:
         """Requirement verdicts of this run: its point's calm-air command response (judged
-        once per point and model, listed under the first seed) and its gust response."""
+        once per point and model and shared by its seeds; the run collects it once) and its gust
+        response."""
         calm = tuple(self.command_response["verdicts"]) if self.command_response else ()
         return calm + self.gust_response
 
