@@ -429,7 +429,7 @@ def run_metadata(
     """The "run" metadata record: scenario, point, model, seed, dt_s, versions, git revision.
 
     Package versions come from the installed distributions (numpy, scipy, casadi, jsbsim,
-    control, mcap, foxglove-sdk); the git revision from ``git rev-parse HEAD`` in the source
+    control, mcap); the git revision from ``git rev-parse HEAD`` in the source
     tree when it is a git checkout, else "unknown". ``extra`` items are added (non-str values
     JSON-encoded).
     """
@@ -437,7 +437,7 @@ def run_metadata(
     import subprocess
 
     versions = {}
-    for dist in ("numpy", "scipy", "casadi", "jsbsim", "control", "mcap", "foxglove-sdk"):
+    for dist in ("numpy", "scipy", "casadi", "jsbsim", "control", "mcap"):
         try:
             versions[dist] = im.version(dist)
         except im.PackageNotFoundError:
