@@ -35,7 +35,7 @@ def test_loop_is_plant_times_controller(nominal_lin):
         )
     # The controller realises u = -K y with y = [alpha_F deg, q deg/s, eps]: at high frequency
     # the q path is the static gain k_q (deg/deg), times 180/pi from rad/s to deg/s.
-    assert k[3][0, 1] == pytest.approx(BOOK_GAINS[1] * 180 / np.pi, rel=1e-12)
+    assert k.D[0, 1] == pytest.approx(BOOK_GAINS[1] * 180 / np.pi, rel=1e-12)
 
 
 def test_book_gains_pass_flex_and_gust_bounds(nominal_lin, tmp_path):
@@ -89,4 +89,4 @@ def test_reduced_model_bound_on_square_lateral_loop(nominal_lin):
     # The partial-fraction reduction keeps the dc gain: m(0) = 0, so the bound cannot be
     # violated at the lowest frequency of the grid.
     assert all(lo > 0.01 for lo, _ in red.details["violating_ranges_rps"])
-    assert g[0].shape[0] == 6  # four lateral airframe states and two actuators
+    assert g.A.shape[0] == 6  # four lateral airframe states and two actuators

@@ -189,7 +189,7 @@ def test_lateral_ltr_flying_qualities(f16, vt_fps):
     and a bank step reaching 63 % within 1 s; no spiral divergence (a 20 deg bank
     disturbance decays instead of doubling within 12 s)."""
     from flightval.checks import design_loop
-    from flightval.design.controller import closed_loop_a
+    from flightval.lti import close_loop
     from flightval.requirements.aircraft_loop import augmented_aircraft
     from flightval.requirements.flying_qualities import identify_flying_modes
 
@@ -203,7 +203,7 @@ def test_lateral_ltr_flying_qualities(f16, vt_fps):
     assert roll.found and 0.0 < roll.tau_s <= 1.0
     # Spiral: the lateral airframe with actuators closed by the controller (references zero).
     g, _ = design_loop(d)
-    acl = closed_loop_a(dict(zip("ABCD", g, strict=True)), d.controller.to_dict())
+    acl = close_loop(g, d.controller).A
     assert _stable(acl)
     iphi = d.plant.phys_states.index("phi")
     phi_12s = scipy.linalg.expm(12.0 * acl)[iphi, iphi] * np.radians(20.0)

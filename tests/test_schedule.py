@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from flightval.analysis.sigma import singular_values
-from flightval.design.controller import closed_loop_a
 from flightval.errors import InputError
+from flightval.lti import close_loop
 from flightval.schedule import GainSchedule
-from flightval.schedule.check import loop_responses
+from flightval.schedule.check import _loop, loop_responses
 
 
 def _bilinear(v, a):
@@ -106,7 +106,7 @@ def test_closed_loop_matches_python_control_feedback():
     # u = K y is positive feedback of K around G (python-control: sign=+1).
     cl = control.feedback(g, k, sign=1)
     expected = np.sort_complex(np.linalg.eigvals(cl.A))
-    got = np.sort_complex(np.linalg.eigvals(closed_loop_a(plant, ctrl)))
+    got = np.sort_complex(close_loop(*_loop(plant, ctrl)).poles)
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
 
 

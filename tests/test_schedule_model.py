@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from flightval.analysis.uncertainty import parameter_variation
-from flightval.design.controller import closed_loop_a
+from flightval.design.controller import LinearController
 from flightval.design.lateral_ltr import lateral_plant
 from flightval.design.plant import physical_plant, plant_template
 from flightval.design.recipes import design_recipe
+from flightval.lti import close_loop
 from flightval.schedule import ScheduleSettings, run_schedule
-from flightval.schedule.points import get_cached_model, trim_and_linearize
+from flightval.schedule.nodes import get_cached_model, trim_and_linearize
 from flightval.serialize import to_jsonable
 
 OMEGA = tuple(np.logspace(-2, 3, 30))
@@ -39,7 +40,7 @@ def _lin(vt, alt):
 
 
 def _abcd(p):
-    return tuple(p[k] for k in "ABCD")
+    return tuple(p)
 
 
 @pytest.mark.slow
@@ -91,11 +92,11 @@ def test_rebuilt_plant_and_closed_loop_match_the_design(result_3x2):
     lin = _lin(500.0, 10000.0)
     design = design_recipe("pitch_rate_cas", lin)
     plant = physical_plant(lin, plant_template(design.plant))
-    np.testing.assert_allclose(plant["A"], design.plant.Ap, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(plant["B"], design.plant.Bp, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(plant["C"], design.plant.Cp, rtol=0, atol=1e-12)
-    ctrl = design.controller.to_dict()
-    got = np.sort_complex(np.linalg.eigvals(closed_loop_a(plant, ctrl)))
+    np.testing.assert_allclose(plant.A, design.plant.Ap, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(plant.B, design.plant.Bp, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(plant.C, design.plant.Cp, rtol=0, atol=1e-12)
+    ctrl = LinearController.from_dict(design.controller.to_dict())
+    got = np.sort_complex(close_loop(plant, ctrl).poles)
     np.testing.assert_allclose(got, np.sort_complex(design.poles), rtol=1e-8, atol=1e-10)
 
 

@@ -45,14 +45,15 @@ from flightval.analysis.bounds import (
     robust_stability_bound,
 )
 from flightval.analysis.loops import loop_quantities
-from flightval.analysis.uncertainty import flexible_mode, from_function, multiplicative_from_models
+from flightval.analysis.model_form import model_form_error
+from flightval.analysis.uncertainty import flexible_mode, from_function
 from flightval.analysis.verdict import BoundCheck
 from flightval.conventions import LONGITUDINAL_STATES
-from flightval.design.controller import closed_loop_a, controller_feedback
 from flightval.design.plant import physical_plant, plant_template
 from flightval.design.result import Design
 from flightval.errors import InputError
 from flightval.linearize import Linearization
+from flightval.lti import LinearSystem, close_loop, loop_transfer
 from flightval.requirements.policy import RequirementSettings, apply_policy
 from flightval.requirements.verdict import RequirementVerdict, judge
 
@@ -131,13 +132,14 @@ def bound_verdict(check: BoundCheck, source: str) -> RequirementVerdict:
     return replace(v, passed=bool(check.passed)) if v.passed != check.passed else v
 
 
-def design_loop(design: Design) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+def design_loop(design: Design) -> tuple[LinearSystem, LinearSystem]:
     """The physical plant G and the negative-feedback compensator K (u = -K y) of a design.
 
     Returns
     -------
-    G : (A, B, C, D) actuator commands [deg] → measured outputs (convention units)
-    K : (A, B, C, D) measured outputs → actuator commands, sign flipped so that u = -K y
+    G : actuator commands [deg] → measured outputs (convention units), ``DesignPlant.physical``
+    K : measured outputs → actuator commands, sign flipped so that u = -K y
+        (:func:`flightval.lti.loop_transfer`)
     """
     p = design.plant
     if tuple(design.controller.measurements) != tuple(p.raw_outputs):
@@ -145,25 +147,22 @@ def design_loop(design: Design) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarra
             f"controller measures {design.controller.measurements}, the design plant's outputs "
             f"are {p.raw_outputs}"
         )
-    g = tuple(np.asarray(m, float) for m in (p.Ap, p.Bp, p.Cp, p.Dp))
-    ak, bk, ck, dk = controller_feedback(design.controller.to_dict())
-    return g, (ak, bk, -ck, -dk)
+    g = p.physical
+    _, k = loop_transfer(g, design.controller, "output")
+    return g, k
 
 
-def physical_plant_at(design: Design, lin: Linearization) -> tuple[np.ndarray, ...]:
+def physical_plant_at(design: Design, lin: Linearization) -> LinearSystem:
     """The design's physical plant rebuilt by name at another linearisation (e.g. JSBSim's)."""
     pole = float(design.parameters.get("actuator_rps", 20.2))
-    plant = physical_plant(lin, plant_template(design.plant), actuator_pole_rps=pole)
-    return tuple(np.asarray(plant[k], float) for k in "ABCD")
+    return physical_plant(lin, plant_template(design.plant), actuator_pole_rps=pole)
 
 
-def _stability_verdict(
-    name: str, g: tuple[np.ndarray, ...], design: Design, what: str
-) -> RequirementVerdict:
-    """Closed-loop stability of the design's controller around the plant g = (A, B, C, D):
-    every closed-loop eigenvalue strictly in the left half plane."""
-    plant = dict(zip("ABCD", g, strict=True))
-    eig = np.linalg.eigvals(closed_loop_a(plant, design.controller.to_dict()))
+def _stability_verdict(name: str, g: LinearSystem, design: Design, what: str) -> RequirementVerdict:
+    """Closed-loop stability of the design's controller around the plant g
+    (:func:`flightval.lti.close_loop`): every closed-loop eigenvalue strictly in the left half
+    plane."""
+    eig = close_loop(g, design.controller).poles
     worst = float(np.max(eig.real))
     v = judge(
         name,
@@ -239,7 +238,7 @@ def check_design(
     )
     omega = DEFAULT_OMEGA_RPS if omega_rps is None else np.asarray(omega_rps, float)
     g, k = design_loop(design)
-    p_out, m_in = g[2].shape[0], g[1].shape[1]
+    p_out, m_in = g.n_outputs, g.n_inputs
     at = "output" if p_out == m_in else "input"
     lq = loop_quantities(g, k, omega, at=at)
     verdicts = [_stability_verdict("closed_loop_stability", g, design, "on the design plant")]
@@ -285,7 +284,7 @@ def check_design(
                     omega,
                     m_red,
                     f"modes above {keep_below:g} rad/s neglected "
-                    f"({reduced.system.nstates} of {g[0].shape[0]} states kept)",
+                    f"({reduced.system.nstates} of {g.n_states} states kept)",
                 )
             )
     l_bounds: list[Bound] = []
@@ -293,9 +292,10 @@ def check_design(
     if bounds.get("gust_sigma_fps", 0.0) > 0 and gust_output in design.plant.raw_outputs:
         l_bounds.append(_gust_bound(lin, design, bounds))
     g_j = physical_plant_at(design, jsbsim_lin) if jsbsim_lin is not None else None
-    if g_j is not None and bounds.get("model_form", False) and p_out == m_in:
-        m_mf = multiplicative_from_models(g, g_j, omega)
-        t_bounds.append(_t_bound("model_form", omega, m_mf, "JSBSim vs CasADi linearisation"))
+    if g_j is not None and bounds.get("model_form", False):
+        mf = model_form_error(g, g_j, omega, nonsquare="skip")
+        if mf.m is not None:
+            t_bounds.append(_t_bound("model_form", omega, mf.m, "JSBSim vs CasADi linearisation"))
     bound_source = "scenario [bounds]"
     verdicts += [bound_verdict(check_bound(b, lq), bound_source) for b in t_bounds + l_bounds]
     if reduced is not None and p_out != m_in:
@@ -354,8 +354,8 @@ def check_design(
 
 def stability_margin_verdicts(
     design: Design,
-    g: tuple[np.ndarray, ...],
-    k: tuple[np.ndarray, ...],
+    g: LinearSystem,
+    k: LinearSystem,
     settings: RequirementSettings,
 ) -> list[RequirementVerdict]:
     """MIL-F-9490D loop-at-a-time margins at each actuator command and measured output, and the

@@ -224,7 +224,7 @@ def compare_models(
     InputError
         For a non-square or unknown input/output set.
     """
-    from flightval.analysis.uncertainty import multiplicative_from_models
+    from flightval.analysis.model_form import model_form_error
 
     cas, jsb = models if models is not None else _models()
     t_c = cas.trim(condition)
@@ -246,7 +246,8 @@ def compare_models(
     w = DEFAULT_OMEGA_RPS if omega_rps is None else np.asarray(omega_rps, dtype=float).ravel()
     g_c = lin_c.select(inputs=inputs, outputs=outputs)
     g_j = lin_j.select(inputs=inputs, outputs=outputs)
-    m = multiplicative_from_models((g_c.A, g_c.B, g_c.C, g_c.D), (g_j.A, g_j.B, g_j.C, g_j.D), w)
+    mf = model_form_error((g_c.A, g_c.B, g_c.C, g_c.D), (g_j.A, g_j.B, g_j.C, g_j.D), w, "raise")
+    m = mf.m
     rows = tuple(TrimRow(n, unit, float(get(t_c)), float(get(t_j))) for n, unit, get in _TRIM_ITEMS)
     notes = (
         f"xcg={condition.xcg:g} applies to the CasADi model only; JSBSim's F-16 uses its own "

@@ -22,7 +22,7 @@ schedule check closes thousands; the closed-loop algebra here is a few small mat
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -141,6 +141,10 @@ class LinearSystem:
         """(A, B, C, D)."""
         return self.A, self.B, self.C, self.D
 
+    def __iter__(self) -> Iterator[np.ndarray]:
+        """Unpacks as ``A, B, C, D`` (like ``control.ssdata``), where (A, B, C, D) tuples went."""
+        return iter(self.matrices())
+
     def select(
         self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
     ) -> LinearSystem:
@@ -237,8 +241,8 @@ def close_loop(
     controller inputs (references, e.g. ``'ref:q'``) and the plant inputs the controller does not
     drive (e.g. gusts) become the closed loop's inputs, in that order; a reference named like an
     undriven plant input is that one signal, fed to both (a design plant whose integrators take
-    the reference ``'ref:q'`` closed by a compensator that also reads it). With ``Dp`` and ``Dk`` the
-    feedthroughs between the connected signals, the algebraic loop is solved exactly:
+    the reference ``'ref:q'`` closed by a compensator that also reads it). With ``Dp`` and ``Dk``
+    the feedthroughs between the connected signals, the algebraic loop is solved exactly:
     ``u = E (Ck xk + Dky (Cp xp + Dpw w) + Dkr r)``, ``E = (I - Dky Dpu)^-1``.
 
     Parameters

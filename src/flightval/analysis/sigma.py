@@ -20,11 +20,11 @@ import numpy as np
 import scipy.linalg
 
 from flightval.errors import InputError
+from flightval.lti import LinearSystem
 from flightval.serialize import to_jsonable as to_plain
 
 __all__ = [
     "SigmaResponse",
-    "StateSpaceData",
     "as_state_space_data",
     "evaluate",
     "freqresp",
@@ -39,34 +39,10 @@ _BLOCK_ENTRIES = 4_000_000
 _MODAL_RTOL = 1e-12
 
 
-@dataclass(frozen=True)
-class StateSpaceData:
-    """Plain state-space matrices of an LTI system.
-
-    ``dt`` is 0 for continuous time, otherwise the sample time [s] (True = unspecified, 1 s).
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    dt: float = 0.0
-
-    @property
-    def nstates(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def noutputs(self) -> int:
-        return self.D.shape[0]
-
-    @property
-    def ninputs(self) -> int:
-        return self.D.shape[1]
-
-
-def as_state_space_data(sys: Any) -> StateSpaceData:
+def as_state_space_data(sys: Any) -> LinearSystem:
     """Normalise a ``control.StateSpace``, ``control.TransferFunction`` or (A, B, C, D) tuple.
+
+    A :class:`~flightval.lti.LinearSystem` (or a subclass, e.g. a controller) is returned as is.
 
     Raises
     ------
@@ -75,7 +51,7 @@ def as_state_space_data(sys: Any) -> StateSpaceData:
     """
     import control
 
-    if isinstance(sys, StateSpaceData):
+    if isinstance(sys, LinearSystem):
         return sys
     dt = 0.0
     if isinstance(sys, control.TransferFunction):
@@ -112,10 +88,10 @@ def as_state_space_data(sys: Any) -> StateSpaceData:
             f"system: inconsistent shapes A {a.shape}, B {b.shape}, C {c.shape}, D {d.shape}; "
             "need A (n,n), B (n,m), C (p,n), D (p,m)"
         )
-    return StateSpaceData(a, np.array(b), np.array(c), np.array(d, dtype=float), dt)
+    return LinearSystem(a, np.array(b), np.array(c), np.array(d, dtype=float), dt=dt)
 
 
-def _balance(ss: StateSpaceData) -> tuple[StateSpaceData, np.ndarray]:
+def _balance(ss: LinearSystem) -> tuple[LinearSystem, np.ndarray]:
     """Permute and scale A (LAPACK gebal): A_b = T^-1 A T, T a permutation times powers of 2.
 
     The transformation is exact in floating point. It isolates eigenvalues that the sparsity
@@ -125,7 +101,7 @@ def _balance(ss: StateSpaceData) -> tuple[StateSpaceData, np.ndarray]:
     """
     ab, t = scipy.linalg.matrix_balance(ss.A, permute=True, scale=True)
     ti = np.linalg.inv(t)  # exact: permutation of reciprocal powers of 2
-    return StateSpaceData(ab, ti @ ss.B, ss.C @ t, ss.D, ss.dt), t
+    return LinearSystem(ab, ti @ ss.B, ss.C @ t, ss.D, dt=ss.dt), t
 
 
 def _hessenberg_solve(h: np.ndarray, rhs: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -172,7 +148,7 @@ def _hessenberg_solve(h: np.ndarray, rhs: np.ndarray, s: np.ndarray) -> np.ndarr
     return x
 
 
-def _evaluate_hessenberg(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
+def _evaluate_hessenberg(ss: LinearSystem, s: np.ndarray) -> np.ndarray:
     """G(s) by Laub's method: Hessenberg reduction once, one O(n²) solve per point."""
     p, m = ss.noutputs, ss.ninputs
     out = np.empty((s.size, p, m), dtype=complex)
@@ -195,7 +171,7 @@ def _evaluate_hessenberg(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     return out
 
 
-def _evaluate_modal(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def _evaluate_modal(ss: LinearSystem, s: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """G(s) from the eigendecomposition A = V Λ V^-1, with a per-point rounding-error bound.
 
     G(s) = Σ_i c̃_i b̃_iᵀ r_i + D, r_i = 1/(s - λ_i), c̃ = CV, b̃ = V^-1 B (unit columns of V).

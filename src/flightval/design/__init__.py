@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["RECIPES", "ClosedLoop", "Design", "LinearController", "design_recipe"]
+__all__ = ["RECIPES", "Design", "LinearController", "design_recipe"]
 
 _WHERE = {
     "RECIPES": "recipes",
     "design_recipe": "recipes",
-    "ClosedLoop": "result",
     "Design": "result",
     "LinearController": "controller",
 }

@@ -10,7 +10,8 @@ import numpy as np
 from flightval.design.controller import LinearController
 from flightval.design.observer import kalman
 from flightval.design.plant import dryden_vertical_filter, from_linearization
-from flightval.design.result import ClosedLoop, Design
+from flightval.design.result import Design
+from flightval.lti import LinearSystem
 
 __all__ = ["aoa_estimator", "aoa_plant"]
 
@@ -193,7 +194,7 @@ def aoa_estimator(
         gains={},
     )
     aerr = a - ell @ c
-    cl = ClosedLoop(
+    cl = LinearSystem(
         aerr,
         np.zeros((n, 0)),
         np.eye(n),

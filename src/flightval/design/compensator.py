@@ -1,7 +1,10 @@
 """Closing the design plant and turning designs into ``LinearController`` realisations.
 
 Static output feedback u = -K y and observer-based feedback u = -K x̂ (LQG) on a
-``DesignPlant``. The controller the simulator runs takes v = [raw measured outputs; references]
+``DesignPlant``: :func:`static_feedback` and :func:`observer_feedback` write them as controller
+systems on the design plant (``DesignPlant.system``), :func:`design_closed_loop` closes them with
+:func:`flightval.lti.close_loop` (the design's ``closed_loop``). The controller the simulator
+runs takes v = [raw measured outputs; references]
 (convention units, deviations from trim) and contains the sensor-side block of the plant
 (prefilters, integrators, washouts, unit scalings) and the observer; it outputs the actuator
 commands P u [deg].
@@ -9,18 +12,21 @@ commands P u [deg].
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from flightval.design.controller import LinearController
 from flightval.design.plant import DesignPlant
-from flightval.design.result import ClosedLoop
 from flightval.errors import InputError
+from flightval.lti import LinearSystem, close_loop, reference_name
 
 __all__ = [
-    "observer_closed_loop",
+    "design_closed_loop",
     "observer_controller",
-    "static_closed_loop",
+    "observer_feedback",
     "static_controller",
+    "static_feedback",
 ]
 
 
@@ -28,24 +34,57 @@ def _cmd_names(plant: DesignPlant) -> tuple[str, ...]:
     return plant.commands
 
 
-def static_closed_loop(plant: DesignPlant, K) -> ClosedLoop:
-    """Closed loop of u = -K y on the design plant, y = C x + D u + Dr r.
+def static_feedback(plant: DesignPlant, K) -> LinearSystem:
+    """u = -K y on the design plant, as the controller system (design outputs → design inputs).
 
-    (I + K D) u = -K (C x + Dr r); x' = A x + B u + Br r.
+    No states; ``D = -K`` (the one sign convention: the output is the design input it names).
     """
     k = np.atleast_2d(np.asarray(K, float))
-    a, b, c, d, br, dr = plant.A, plant.B, plant.C, plant.D, plant.Br, plant.Dr
-    m = b.shape[1]
-    mi = np.linalg.inv(np.eye(m) + k @ d)
-    ux = -mi @ k @ c
-    ur = -mi @ k @ dr
-    acl = a + b @ ux
-    bcl = br + b @ ur
-    ccl = np.vstack([c + d @ ux, ux])
-    dcl = np.vstack([dr + d @ ur, ur])
-    return ClosedLoop(
-        acl, bcl, ccl, dcl, plant.states, plant.references, plant.outputs + plant.inputs
+    return LinearSystem(
+        np.zeros((0, 0)),
+        np.zeros((0, k.shape[1])),
+        np.zeros((k.shape[0], 0)),
+        -k,
+        (),
+        plant.outputs,
+        plant.inputs,
     )
+
+
+def observer_feedback(plant: DesignPlant, K, L) -> LinearSystem:
+    """Observer-based u = -K x̂ on the design plant, as the controller system.
+
+    x̂' = A x̂ + B u + Br r + L (y - C x̂ - D u - Dr r), u = -K x̂, i.e.
+    ``Ak = A - BK - LC + LDK``, ``Bk = [L, Br - L Dr]`` (inputs y, then 'ref:<r>'),
+    ``Ck = -K``, ``Dk = 0``; states ``<state>_hat``. Closed around the design plant its eigenvalues
+    are eig(A - BK) ∪ eig(A - LC) (separation).
+    """
+    k = np.atleast_2d(np.asarray(K, float))
+    ell = np.atleast_2d(np.asarray(L, float))
+    a, b, c, d, br, dr = plant.A, plant.B, plant.C, plant.D, plant.Br, plant.Dr
+    return LinearSystem(
+        a - b @ k - ell @ c + ell @ d @ k,
+        np.hstack([ell, br - ell @ dr]),
+        -k,
+        np.zeros((k.shape[0], ell.shape[1] + br.shape[1])),
+        tuple(f"{s}_hat" for s in plant.states),
+        plant.outputs + tuple(map(reference_name, plant.references)),
+        plant.inputs,
+    )
+
+
+def design_closed_loop(plant: DesignPlant, compensator: LinearSystem) -> LinearSystem:
+    """The design plant closed by a design-plant compensator (:func:`flightval.lti.close_loop`).
+
+    Returns
+    -------
+    LinearSystem
+        x' = A x + B r, y = C x + D r: states the design-plant states then the compensator's,
+        inputs the references (by their plain names, as ``Design.closed_loop`` records them),
+        outputs the design outputs then the design inputs u.
+    """
+    cl = close_loop(plant.system, compensator, commands_as_outputs=True)
+    return replace(cl, inputs=plant.references)
 
 
 def static_controller(plant: DesignPlant, K, name: str = "", gains=None) -> LinearController:
@@ -69,25 +108,6 @@ def static_controller(plant: DesignPlant, K, name: str = "", gains=None) -> Line
         state_names=plant.filter_states,
         name=name,
         gains=dict(gains or {}),
-    )
-
-
-def observer_closed_loop(plant: DesignPlant, K, L) -> ClosedLoop:
-    """Closed loop of x̂' = A x̂ + B u + Br r + L (y - C x̂ - D u - Dr r), u = -K x̂.
-
-    States [x; x̂]; eigenvalues eig(A - BK) ∪ eig(A - LC) (separation).
-    """
-    k = np.atleast_2d(np.asarray(K, float))
-    ell = np.atleast_2d(np.asarray(L, float))
-    a, b, c, d, br, dr = plant.A, plant.B, plant.C, plant.D, plant.Br, plant.Dr
-    n = a.shape[0]
-    acl = np.block([[a, -b @ k], [ell @ c, a - b @ k - ell @ c]])
-    bcl = np.vstack([br, br])
-    ccl = np.vstack([np.hstack([c, -d @ k]), np.hstack([np.zeros((k.shape[0], n)), -k])])
-    dcl = np.vstack([dr, np.zeros((k.shape[0], dr.shape[1]))])
-    hat = tuple(f"{s}_hat" for s in plant.states)
-    return ClosedLoop(
-        acl, bcl, ccl, dcl, plant.states + hat, plant.references, plant.outputs + plant.inputs
     )
 
 

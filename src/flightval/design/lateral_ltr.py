@@ -14,10 +14,10 @@ import warnings
 import numpy as np
 
 from flightval.design.compensator import (
-    observer_closed_loop,
+    design_closed_loop,
     observer_controller,
+    observer_feedback,
 )
-from flightval.design.controller import controller_feedback
 from flightval.design.lqr import lqr
 from flightval.design.ltr import (
     LoopBounds,
@@ -27,6 +27,7 @@ from flightval.design.ltr import (
 from flightval.design.plant import from_linearization
 from flightval.design.result import Design
 from flightval.errors import CheckFailed, InputError
+from flightval.lti import loop_transfer
 from flightval.requirements.margins import margin_requirements
 
 __all__ = ["LATERAL_Q_WEIGHTS", "LATERAL_R_WEIGHTS", "lateral_ltr", "lateral_plant"]
@@ -223,12 +224,10 @@ def lateral_ltr(
     rhos = np.logspace(0, -4, 9) if rhos is None else np.asarray(rhos, float)
     w = np.logspace(-2, 1, 100) if omega_rps is None else np.asarray(omega_rps, float)
     requirements = margin_requirements(gain_db=gain_margin_db, phase_deg=phase_margin_deg)
-    g_phys = (plant.Ap, plant.Bp, plant.Cp, plant.Dp)
 
     def accept(k, ell):
-        ctrl = observer_controller(plant, k, ell)
-        ak, bk, ck, dk = controller_feedback(ctrl.to_dict())
-        return _margins_met(g_phys, (ak, bk, -ck, -dk), plant, requirements, disk_margin_alpha)
+        g_phys, neg_k = loop_transfer(plant.physical, observer_controller(plant, k, ell), "output")
+        return _margins_met(g_phys, neg_k, plant, requirements, disk_margin_alpha)
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RecoveryLimitedWarning)
@@ -259,7 +258,7 @@ def lateral_ltr(
         plant=plant,
         gains={"K": k, "L": ell},
         controller=observer_controller(plant, k, ell, name="lateral turn coordinator, LQG/LTR"),
-        closed_loop=observer_closed_loop(plant, k, ell),
+        closed_loop=design_closed_loop(plant, observer_feedback(plant, k, ell)),
         parameters={
             "r_f": r_f,
             "rhos": rhos,

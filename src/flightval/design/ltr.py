@@ -24,12 +24,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from flightval.analysis.sigma import StateSpaceData, freqresp, singular_values
+from flightval.analysis.sigma import freqresp, singular_values
 from flightval.design.checks import transmission_zeros
-from flightval.design.lqg import lqg_closed_loop, lqg_compensator
+from flightval.design.lqg import lqg_closed_loop_system, lqg_compensator
 from flightval.design.lqr import lqr
 from flightval.design.observer import kalman
 from flightval.errors import InputError
+from flightval.lti import LinearSystem
 
 __all__ = [
     "LTRPoint",
@@ -204,24 +205,24 @@ def _mats(A, B, C, D):
     return a, b, c, d
 
 
-def loop_at_input(a, b, c, d, k, ell) -> StateSpaceData:
+def loop_at_input(a, b, c, d, k, ell) -> LinearSystem:
     """K(s) G(s), the loop broken at the plant input (u = -K(s) y)."""
     comp = lqg_compensator(a, b, c, k, ell, d)
     n, nk = a.shape[0], comp.A.shape[0]
     aa = np.block([[a, np.zeros((n, nk))], [ell @ c, comp.A]])
     bb = np.vstack([b, ell @ d])
     cc = np.hstack([np.zeros((k.shape[0], n)), comp.C])
-    return StateSpaceData(aa, bb, cc, np.zeros((k.shape[0], b.shape[1])))
+    return LinearSystem(aa, bb, cc, np.zeros((k.shape[0], b.shape[1])))
 
 
-def loop_at_output(a, b, c, d, k, ell) -> StateSpaceData:
+def loop_at_output(a, b, c, d, k, ell) -> LinearSystem:
     """G(s) K(s), the loop broken at the plant output."""
     comp = lqg_compensator(a, b, c, k, ell, d)
     n, nk = a.shape[0], comp.A.shape[0]
     aa = np.block([[comp.A, np.zeros((nk, n))], [b @ comp.C, a]])
     bb = np.vstack([ell, np.zeros((n, ell.shape[1]))])
     cc = np.hstack([d @ comp.C, c])
-    return StateSpaceData(aa, bb, cc, np.zeros((c.shape[0], ell.shape[1])))
+    return LinearSystem(aa, bb, cc, np.zeros((c.shape[0], ell.shape[1])))
 
 
 def _rhp_zeros(a, b, c, d) -> np.ndarray:
@@ -240,8 +241,7 @@ def _finish(side, w, target, loops, params, gains, bounds, a, b, c, d, accept=No
         e_w = singular_values(g - tgt_g)[:, 0] / (1.0 + tgt_sv[:, 0])
         err = float(np.max(e_w))
         sv = singular_values(g)
-        acl = lqg_closed_loop(a, b, c, k, ell)
-        stable = bool(np.max(np.linalg.eigvals(acl).real) < 0)
+        stable = bool(np.max(lqg_closed_loop_system(a, b, c, k, ell).poles.real) < 0)
         ok, why, verdicts = (
             bounds.check(sv, err) if bounds is not None else (True, "no bounds given", ())
         )
@@ -335,7 +335,7 @@ def ltr_input(
         ell = kalman(a, c, np.eye(n), nu**2 * m0 + b @ b.T, nu**2 * nn).L
         gains.append((k, ell))
         loops.append(loop_at_input(a, b, c, d, k, ell))
-    target = StateSpaceData(a, b, k, np.zeros((k.shape[0], b.shape[1])))
+    target = LinearSystem(a, b, k, np.zeros((k.shape[0], b.shape[1])))
 
     return _finish("input", w, target, loops, nus, gains, bounds, a, b, c, d, accept)
 
@@ -360,7 +360,7 @@ def ltr_output(
         k = lqr(a, b, rho**2 * q0 + c.T @ c, rho**2 * np.eye(m)).K
         gains.append((k, ell))
         loops.append(loop_at_output(a, b, c, d, k, ell))
-    target = StateSpaceData(a, ell, c, np.zeros((c.shape[0], ell.shape[1])))
+    target = LinearSystem(a, ell, c, np.zeros((c.shape[0], ell.shape[1])))
 
     return _finish("output", w, target, loops, rhos, gains, bounds, a, b, c, d)
 
@@ -391,7 +391,11 @@ def design_ltr(
     InputError : unknown side or missing weights
     CheckFailed : no parameter value is stable and meets the bounds
     """
-    from flightval.design.compensator import observer_closed_loop, observer_controller
+    from flightval.design.compensator import (
+        design_closed_loop,
+        observer_controller,
+        observer_feedback,
+    )
     from flightval.design.result import Design
     from flightval.errors import CheckFailed
 
@@ -424,7 +428,7 @@ def design_ltr(
         plant=plant,
         gains={"K": k, "L": ell},
         controller=observer_controller(plant, k, ell, name=name),
-        closed_loop=observer_closed_loop(plant, k, ell),
+        closed_loop=design_closed_loop(plant, observer_feedback(plant, k, ell)),
         parameters={"side": side, "parameters": list(map(float, parameters))},
         choice={
             "how": "largest parameter that is stable and meets the bounds",

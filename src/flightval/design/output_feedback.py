@@ -335,7 +335,11 @@ def design_output_feedback(
     ``step`` (one value per plant reference, convention units) selects the tracker form with
     the step reference through the plant's Br; otherwise the regulator form with covariance X.
     """
-    from flightval.design.compensator import static_closed_loop, static_controller
+    from flightval.design.compensator import (
+        design_closed_loop,
+        static_controller,
+        static_feedback,
+    )
     from flightval.design.result import Design
 
     br = None if step is None else plant.Br
@@ -362,7 +366,7 @@ def design_output_feedback(
         plant=plant,
         gains={"K": res.K},
         controller=static_controller(plant, res.K, name=name),
-        closed_loop=static_closed_loop(plant, res.K),
+        closed_loop=design_closed_loop(plant, static_feedback(plant, res.K)),
         parameters={
             "Q": np.asarray(Q),
             "R": np.asarray(R),

@@ -26,6 +26,7 @@ import numpy as np
 
 from flightval.conventions import RAD2DEG, UNITS
 from flightval.errors import InputError
+from flightval.lti import LinearSystem, reference_name
 
 __all__ = [
     "ACTUATOR_SUFFIX",
@@ -52,40 +53,6 @@ def _names_index(all_names, wanted, what: str) -> list[int]:
             raise InputError(f"{what} {n!r}: not in the model; allowed: {', '.join(all_names)}")
         out.append(all_names.index(n))
     return out
-
-
-def dryden_vertical_filter(sigma_fps: float, scale_ft: float, vt_fps: float):
-    """Shaping filter of the Dryden vertical gust, driven by unit-intensity white noise.
-
-    Realises Φ_w(ω) = 2 L σ² (1 + 3 L² ω²) / (1 + L² ω²)² with L = scale_ft / vt_fps [s] (the
-    MIL-F-8785C form written in time units): H(s) = σ √(2L) (1 + √3 L s) / (1 + L s)², in
-    controllable canonical form.
-
-    Parameters
-    ----------
-    sigma_fps : gust intensity σ [ft/s]
-    scale_ft : scale length L_w [ft]
-    vt_fps : true airspeed [ft/s]
-
-    Returns
-    -------
-    (A, B, C) : ndarrays (2, 2), (2, 1), (1, 2); output w_w [ft/s]
-
-    Notes
-    -----
-    The realisation is ``flightval.turbulence.vertical_filter_ccf`` (one implementation for
-    design and simulation); this wrapper checks the arguments. Reference (docs/architecture.md,
-    "Dryden turbulence"): σ = 10, L = 1750/502 s gives A = [[0, 1], [-0.0823, -0.5737]] and
-    C = [2.1728, 13.1192].
-    """
-    if not (sigma_fps >= 0 and scale_ft > 0 and vt_fps > 0):
-        raise InputError(
-            f"dryden filter: need sigma_fps >= 0, scale_ft > 0, vt_fps > 0; got "
-            f"{sigma_fps}, {scale_ft}, {vt_fps}"
-        )
-    from flightval.turbulence import vertical_filter_ccf
-
-    return vertical_filter_ccf(sigma_fps, scale_ft, vt_fps)
 
 
 @dataclass(frozen=True)
@@ -191,6 +158,32 @@ class DesignPlant:
 
         return control.ss(self.A, self.B, self.C, self.D)
 
+    @property
+    def system(self) -> LinearSystem:
+        """The open-loop design plant as a named system (design units).
+
+        ``x' = A x + [B Br] [u; r],  y = C x + [D Dr] [u; r]``: inputs the design inputs u then
+        the references named ``'ref:<r>'`` (:func:`flightval.lti.reference_name`, so that a
+        compensator reading the same reference shares it in :func:`flightval.lti.close_loop`),
+        outputs the design outputs, states ``states``.
+        """
+        return LinearSystem(
+            self.A,
+            np.hstack([self.B, self.Br]),
+            self.C,
+            np.hstack([self.D, self.Dr]),
+            self.states,
+            self.inputs + tuple(map(reference_name, self.references)),
+            self.outputs,
+        )
+
+    @property
+    def physical(self) -> LinearSystem:
+        """The physical block as a named system: commands [deg] → raw measured outputs."""
+        return LinearSystem(
+            self.Ap, self.Bp, self.Cp, self.Dp, self.phys_states, self.commands, self.raw_outputs
+        )
+
     def state_index(self, name: str) -> int:
         return _names_index(self.states, [name], "state")[0]
 
@@ -236,6 +229,8 @@ class DesignPlant:
         if not np.isfinite(vt):
             raise InputError("vertical gust: vt_fps unknown; pass vt_fps [ft/s]")
         j = _names_index(self.noise, ["w_w"], "wind input")[0]
+        from flightval.design.physical import dryden_vertical_filter
+
         aw, bw, cw = dryden_vertical_filter(sigma_fps, scale_ft, vt)
         n = self.n_phys
         ap = np.block([[self.Ap, self.Gp[:, [j]] @ cw], [np.zeros((2, n)), aw]])
@@ -470,54 +465,10 @@ def from_matrices(
     )
 
 
-def from_linearization(lin, states, inputs, outputs, wind=("u_w", "v_w", "w_w")) -> DesignPlant:
-    """Pick states, inputs, outputs (and wind inputs as noise) of a ``Linearization`` by name.
-
-    Dropped states are truncated (their coupling ignored). Units are those of the conventions:
-    angles in rad, rates in rad/s, surfaces in deg.
-    """
-    si = _names_index(lin.states, states, "state")
-    ii = _names_index(lin.inputs, inputs, "input")
-    oi = _names_index(lin.outputs, outputs, "output")
-    wi = _names_index(lin.wind_inputs, wind, "wind input")
-    a = np.asarray(lin.A, float)[np.ix_(si, si)]
-    b = np.asarray(lin.B, float)[np.ix_(si, ii)]
-    c = np.asarray(lin.C, float)[np.ix_(oi, si)]
-    d = np.asarray(lin.D, float)[np.ix_(oi, ii)]
-    g = np.asarray(lin.Bw, float)[np.ix_(si, wi)]
-    dg = np.asarray(lin.Dw, float)[np.ix_(oi, wi)]
-    units = {n: UNITS.get(n, "") for n in (*states, *inputs, *outputs, *wind)}
-    p = from_matrices(
-        a, b, c, d, g, states=states, inputs=inputs, outputs=outputs, noise=wind, units=units
-    )
-    vt = float(lin.trim.x[0]) if getattr(lin, "trim", None) is not None else float("nan")
-    return replace(p, Dgp=dg, vt_fps=vt)
-
-
-def plant_template(design_plant) -> dict:
-    """Names that define a physical plant: airframe states, actuated commands, raw outputs."""
-    phys = list(design_plant.phys_states)
-    actuated = [s[: -len(ACTUATOR_SUFFIX)] for s in phys if s.endswith(ACTUATOR_SUFFIX)]
-    airframe = [s for s in phys if not s.endswith(ACTUATOR_SUFFIX)]
-    return {
-        "airframe_states": airframe,
-        "commands": list(design_plant.commands),
-        "actuated": actuated,
-        "raw_outputs": list(design_plant.raw_outputs),
-    }
-
-
-def physical_plant(lin, template: dict, actuator_pole_rps: float = 20.2) -> dict:
-    """Physical plant (A, B, C, D) at a linearisation, built by name from a template.
-
-    Uses :func:`flightval.design.plant.from_linearization` and ``with_actuators`` (the same
-    assembly the design recipes use).
-    """
-    from flightval.design.plant import from_linearization
-
-    p = from_linearization(
-        lin, template["airframe_states"], template["commands"], template["raw_outputs"]
-    )
-    if template["actuated"]:
-        p = p.with_actuators(template["actuated"], pole_rps=actuator_pole_rps)
-    return {"A": p.Ap, "B": p.Bp, "C": p.Cp, "D": p.Dp, "states": list(p.phys_states)}
+# Builders by name from a Linearization live in ``physical``; re-exported here (their old home).
+from flightval.design.physical import (  # noqa: E402
+    dryden_vertical_filter,
+    from_linearization,
+    physical_plant,
+    plant_template,
+)

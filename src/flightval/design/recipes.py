@@ -32,8 +32,9 @@ import numpy as np
 from flightval.conventions import DEG2RAD
 from flightval.design.aoa_estimator import aoa_estimator
 from flightval.design.compensator import (
-    static_closed_loop,
+    design_closed_loop,
     static_controller,
+    static_feedback,
 )
 from flightval.design.lateral_ltr import (
     lateral_ltr,
@@ -153,7 +154,7 @@ def pitch_rate_cas(
         controller=static_controller(
             plant, k, name="pitch-rate CAS, LQ output feedback", gains=named
         ),
-        closed_loop=static_closed_loop(plant, k),
+        closed_loop=design_closed_loop(plant, static_feedback(plant, k)),
         parameters=params,
         choice=choice,
     )

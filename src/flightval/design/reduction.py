@@ -1,8 +1,9 @@
 """Reduced-order compensators: partial-fraction reduction of an LQG compensator, loop re-checked.
 
-The compensator K(s) (u = -K(s) y) is reduced by ``flightval.analysis.reduction.modal_reduction``
-(keep chosen modes, neglected ones replaced by their dc contribution, so K_r(0) = K(0)); the
-closed loop of the design plant with K_r is then formed again and its stability reported.
+The controller u = K(s) y (``flightval.design.lqg.lqg_controller``) is reduced by
+``flightval.analysis.reduction.modal_reduction`` (keep chosen modes, neglected ones replaced by
+their dc contribution, so K_r(0) = K(0)); the closed loop of the design plant with K_r is then
+formed again (``flightval.lti.close_loop``) and its stability reported.
 """
 
 from __future__ import annotations
@@ -13,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightval.analysis.reduction import modal_reduction
-from flightval.analysis.sigma import StateSpaceData, as_state_space_data
-from flightval.design.lqg import lqg_compensator
+from flightval.analysis.sigma import as_state_space_data
+from flightval.design.lqg import _matrices, lqg_controller
+from flightval.lti import LinearSystem, close_loop, loop_transfer
 
 __all__ = ["ReducedCompensator", "reduce_compensator", "reduce_design"]
 
@@ -25,15 +27,16 @@ class ReducedCompensator:
 
     Attributes
     ----------
-    compensator : reduced K_r(s) from y to -u (A, B, C, D)
-    full : the full-order compensator
+    compensator : reduced K_r(s) from y to -u, the negative-feedback factor
+        (:func:`flightval.lti.loop_transfer` of the reduced controller)
+    full : the full-order compensator, same form
     kept_eigenvalues, neglected_eigenvalues : compensator modes (one per real mode or pair)
     closed_loop_A : closed loop of the plant with K_r, states [x; x_r]
     poles : its eigenvalues [1/s]; stable : all in the open left half plane
     """
 
-    compensator: StateSpaceData
-    full: StateSpaceData
+    compensator: LinearSystem
+    full: LinearSystem
     kept_eigenvalues: np.ndarray
     neglected_eigenvalues: np.ndarray
     closed_loop_A: np.ndarray
@@ -54,20 +57,6 @@ class ReducedCompensator:
         }
 
 
-def closed_loop_with(A, B, C, comp: StateSpaceData, D=None) -> np.ndarray:
-    """Closed loop of x' = Ax + Bu, y = Cx + Du with u = -K(s) y; states [x; x_k]."""
-    a = np.atleast_2d(np.asarray(A, float))
-    b = np.asarray(B, float).reshape(a.shape[0], -1)
-    c = np.asarray(C, float).reshape(-1, a.shape[0])
-    d = np.zeros((c.shape[0], b.shape[1])) if D is None else np.asarray(D, float)
-    ak, bk, ck, dk = comp.A, comp.B, comp.C, comp.D
-    m = b.shape[1]
-    # u = -(ck xk + dk (c x + d u))  ->  (I + dk d) u = -(dk c x + ck xk)
-    mi = np.linalg.inv(np.eye(m) + dk @ d)
-    ux, uk = -mi @ dk @ c, -mi @ ck
-    return np.block([[a + b @ ux, b @ uk], [bk @ (c + d @ ux), ak + bk @ d @ uk]])
-
-
 def reduce_compensator(
     A, B, C, K, L, keep: Sequence[complex] | Callable[[complex], bool] | int, D=None
 ) -> ReducedCompensator:
@@ -80,18 +69,21 @@ def reduce_compensator(
     keep : eigenvalues to keep, a predicate λ → bool, or an int n: keep the n slowest modes
         (by |λ|; a complex pair counts once)
     """
-    full = lqg_compensator(A, B, C, K, L, D)
+    full = lqg_controller(A, B, C, K, L, D)
     if isinstance(keep, (int, np.integer)):
         ev = np.linalg.eigvals(full.A)
         modes = sorted({complex(round(e.real, 12), abs(round(e.imag, 12))) for e in ev}, key=abs)
         keep = modes[: int(keep)]
-    red = modal_reduction((full.A, full.B, full.C, full.D), keep)
-    comp = as_state_space_data(red.system)
-    acl = closed_loop_with(A, B, C, comp, D)
-    poles = np.linalg.eigvals(acl)
+    red = modal_reduction(full, keep)
+    r = as_state_space_data(red.system)
+    comp = LinearSystem(r.A, r.B, r.C, r.D, (), full.inputs, full.outputs)
+    plant = LinearSystem(*_matrices(A, B, C, D))
+    cl = close_loop(plant, comp)
+    acl = cl.A
+    poles = cl.poles
     return ReducedCompensator(
-        compensator=comp,
-        full=full,
+        compensator=loop_transfer(plant, comp, "input")[0],
+        full=loop_transfer(plant, full, "input")[0],
         kept_eigenvalues=red.kept_eigenvalues,
         neglected_eigenvalues=red.neglected_eigenvalues,
         closed_loop_A=acl,

@@ -9,52 +9,10 @@ import numpy as np
 
 from flightval.design.controller import LinearController
 from flightval.design.plant import DesignPlant
+from flightval.lti import LinearSystem
 from flightval.serialize import to_jsonable as jsonable
 
-__all__ = ["ClosedLoop", "Design"]
-
-
-@dataclass(frozen=True)
-class ClosedLoop:
-    """Closed loop of the design plant: x' = A x + B r, y = C x + D r (design units).
-
-    ``states`` are the design-plant states followed by the compensator states (if any);
-    inputs are the references, outputs the design outputs followed by the design inputs u.
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-
-    @property
-    def poles(self) -> np.ndarray:
-        return np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, complex)
-
-    @property
-    def stable(self) -> bool:
-        return bool(self.A.size == 0 or np.max(self.poles.real) < 0)
-
-    def ss(self):
-        import control
-
-        return control.ss(self.A, self.B, self.C, self.D)
-
-    def to_dict(self) -> dict:
-        return {
-            "A": self.A.tolist(),
-            "B": self.B.tolist(),
-            "C": self.C.tolist(),
-            "D": self.D.tolist(),
-            "states": list(self.states),
-            "inputs": list(self.inputs),
-            "outputs": list(self.outputs),
-            "poles": jsonable(self.poles),
-            "stable": self.stable,
-        }
+__all__ = ["Design"]
 
 
 @dataclass(frozen=True)
@@ -70,7 +28,9 @@ class Design:
     gains : gain matrices by name (e.g. {'K': (m, p)} or {'K': ..., 'L': ...})
     controller : the compensator as the simulator runs it (measured outputs, references →
         actuator commands, convention units, deviations from trim)
-    closed_loop : the design closed loop
+    closed_loop : the design closed loop, x' = A x + B r, y = C x + D r (design units): states
+        the design-plant states then the compensator states (if any), inputs the references,
+        outputs the design outputs then the design inputs u
     parameters : design parameters (weights, bounds, recovery parameter...)
     choice : record of how parameters were chosen (sweep, criterion, values tried)
     notes : warnings and remarks (e.g. right-half-plane zeros limit recovery)
@@ -81,7 +41,7 @@ class Design:
     plant: DesignPlant
     gains: dict[str, np.ndarray]
     controller: LinearController
-    closed_loop: ClosedLoop
+    closed_loop: LinearSystem
     parameters: dict[str, Any] = field(default_factory=dict)
     choice: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()

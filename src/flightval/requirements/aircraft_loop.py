@@ -6,7 +6,7 @@ heading, position and engine states left out: they do not enter the classical mo
 3.2-3.3), the surfaces the controllers command behind first-order actuators (the same assembly
 as the design plants, ``flightval.design.plant.physical_plant``), throttle held. The outputs are
 the controllers' measurements and the response variables the requirements use. Closing uses
-:func:`flightval.design.controller.close_loop`, so the loop is the one the simulations fly.
+:func:`flightval.lti.close_loop`, so the loop is the one the simulations fly.
 """
 
 from __future__ import annotations
@@ -16,9 +16,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flightval.design.controller import LinearController, close_loop
+from flightval.design.controller import LinearController
 from flightval.design.plant import physical_plant
 from flightval.linearize import Linearization
+from flightval.lti import close_loop
 from flightval.requirements.policy import RequirementSettings
 from flightval.requirements.verdict import RequirementVerdict
 from flightval.serialize import to_jsonable
@@ -103,8 +104,7 @@ def augmented_aircraft(
         "raw_outputs": outputs,
     }
     plant = physical_plant(lin, template, actuator_pole_rps=actuator_rps)
-    plant["inputs"], plant["outputs"] = list(controller.commands), outputs
-    a, b, c, d = close_loop(plant, controller)
+    a, b, c, d = close_loop(plant, controller).matrices()
     ia, inz = list(lin.states).index("alpha"), list(lin.outputs).index("nz")
     axes = []
     if "elevator" in controller.commands:
@@ -116,7 +116,7 @@ def augmented_aircraft(
         B=b,
         C=c,
         D=d,
-        states=(*plant["states"], *controller.state_names),
+        states=(*plant.states, *controller.state_names),
         references=tuple(controller.references),
         outputs=tuple(outputs),
         n_alpha_g_per_rad=float(lin.C[inz, ia]),

@@ -26,29 +26,34 @@ from typing import Any
 
 import numpy as np
 
-from flightval.design.controller import closed_loop_a, controller_feedback
+from flightval.design.controller import LinearController
 from flightval.design.plant import physical_plant
-from flightval.schedule.points import (
-    _trim_from_data,
+from flightval.lti import LinearSystem, close_loop, loop_transfer
+from flightval.schedule.nodes import (
     get_cached_model,
     stability_summary,
     trim_and_linearize,
+)
+from flightval.schedule.nodes import (
+    trim_from_data as _trim_from_data,
 )
 
 __all__ = ["bound_check", "check_pair", "exact_check", "loop_responses", "model_form_point"]
 
 
-def _abcd(plant: dict) -> tuple[np.ndarray, ...]:
-    return tuple(np.asarray(plant[k], float) for k in "ABCD")
+def _loop(
+    plant: LinearSystem | dict, ctrl: LinearController | dict
+) -> tuple[LinearSystem, LinearController]:
+    """(plant, controller) as named systems; a plant given as a dict of A..D is named by the
+    controller's commands (inputs) and measurements (outputs), in order."""
+    k = LinearController.from_dict(ctrl) if isinstance(ctrl, dict) else ctrl
+    if isinstance(plant, dict):
+        a, b, c, d = (np.asarray(plant[m], float) for m in "ABCD")
+        plant = LinearSystem(a, b, c, d, inputs=k.commands, outputs=k.measurements)
+    return plant, k
 
 
-def _negative_feedback(ctrl: dict) -> tuple[np.ndarray, ...]:
-    """The controller as K in u = -K y (the analysis package's convention)."""
-    ak, bk, ck, dk = controller_feedback(ctrl)
-    return ak, bk, -ck, -dk
-
-
-def loop_responses(plant: dict, ctrl: dict, omega_rps: np.ndarray) -> dict:
+def loop_responses(plant: LinearSystem | dict, ctrl: dict, omega_rps: np.ndarray) -> dict:
     """Loop at the plant output (``analysis.loops.loop_quantities``) and σ_max(K S_o).
 
     Returns
@@ -60,8 +65,9 @@ def loop_responses(plant: dict, ctrl: dict, omega_rps: np.ndarray) -> dict:
     from flightval.analysis.sigma import freqresp, singular_values
 
     w = np.asarray(omega_rps, float)
-    g = freqresp(_abcd(plant), w)
-    k = freqresp(_negative_feedback(ctrl), w)
+    p_sys, neg_k = loop_transfer(*_loop(plant, ctrl), at="output")
+    g = freqresp(p_sys, w)
+    k = freqresp(neg_k, w)
     p, m = g.shape[1:]
     lq = loop_quantities(g, k, w, at="output")
     ks = k @ lq.S
@@ -79,7 +85,9 @@ def _verdict_data(v) -> dict:
     return dataclasses.asdict(v)
 
 
-def bound_check(plant_i: dict, ctrl_i: dict, plant_j: dict, omega_rps: np.ndarray) -> dict:
+def bound_check(
+    plant_i: LinearSystem | dict, ctrl_i: dict, plant_j: LinearSystem | dict, omega_rps: np.ndarray
+) -> dict:
     """Parameter-variation bound of controller i for the plant change i → j (module doc)."""
     from flightval.analysis.bounds import robust_stability_check
     from flightval.analysis.sigma import singular_values
@@ -88,7 +96,7 @@ def bound_check(plant_i: dict, ctrl_i: dict, plant_j: dict, omega_rps: np.ndarra
 
     w = np.asarray(omega_rps, float)
     loops = loop_responses(plant_i, ctrl_i, w)
-    pv = parameter_variation(_abcd(plant_i), _abcd(plant_j), w)
+    pv = parameter_variation(_loop(plant_i, ctrl_i)[0], _loop(plant_j, ctrl_i)[0], w)
     out: dict[str, Any] = {"omega_rps": w, "note": ""}
     try:
         if pv.m_first_order is None:
@@ -126,7 +134,7 @@ def bound_check(plant_i: dict, ctrl_i: dict, plant_j: dict, omega_rps: np.ndarra
     return out
 
 
-def exact_check(plant: dict, ctrl: dict) -> dict:
+def exact_check(plant: LinearSystem | dict, ctrl: dict) -> dict:
     """Controller closed around a plant: eigenvalues, stability, disk margin at the plant input.
 
     The disk margin is ``flightval.analysis.margins.disk_margin`` (exact H∞ peak of the
@@ -134,9 +142,10 @@ def exact_check(plant: dict, ctrl: dict) -> dict:
     """
     from flightval.analysis.margins import disk_margin
 
-    out = stability_summary(closed_loop_a(plant, ctrl))
+    p_sys, k = _loop(plant, ctrl)
+    out = stability_summary(close_loop(p_sys, k).A)
     if out["stable"]:
-        dm = disk_margin(_abcd(plant), _negative_feedback(ctrl), at="input")
+        dm = disk_margin(*loop_transfer(p_sys, k, "output"), at="input")
         lo, hi = dm.gain_margin_db
         out.update(disk_margin=dm.alpha, disk_margin_omega_rps=dm.omega_rps,
                    gain_margin_db=[lo, hi], phase_margin_deg=dm.phase_margin_deg)  # fmt: skip
@@ -187,7 +196,9 @@ def model_form_point(spec: dict) -> dict:
     """CasADi vs JSBSim at one design point: m(ω) of the JSBSim plant about the CasADi one.
 
     The JSBSim plant is built with the point's template from its own trim and linearisation;
-    the bound is tested against the point's controller like a parameter variation (exact ΔG).
+    the bound (``flightval.analysis.model_form.model_form_error``, rule 'additive' for a
+    non-square plant) is tested against the point's controller like a parameter variation
+    (exact ΔG).
     """
     w = np.asarray(spec["omega_rps"], float)
     p = spec["point"]
@@ -206,14 +217,35 @@ def model_form_point(spec: dict) -> dict:
         plant_j = physical_plant(lin, p["template"])
     except ValueError as exc:
         return {"trimmed": True, "message": f"JSBSim plant: {exc}"}
-    bound = bound_check(p["plant"], p["controller"], plant_j, w)
+    from flightval.analysis.bounds import robust_stability_check
+    from flightval.analysis.model_form import model_form_error
+    from flightval.analysis.verdict import compare
+
+    loops = loop_responses(p["plant"], p["controller"], w)
+    g_i = _loop(p["plant"], p["controller"])[0]
+    mf = model_form_error(g_i, _loop(plant_j, p["controller"])[0], w, nonsquare="additive")
+    if mf.kind == "multiplicative":
+        sigma_q = loops["sigma_T"]
+        check = robust_stability_check(loops["loop"], mf.m, "exact (G_j - G_i) G_i^-1")
+    else:
+        assert mf.m is not None  # the 'additive' rule always gives a bound
+        sigma_q = loops["sigma_KS"]
+        with np.errstate(divide="ignore"):
+            check = compare(
+                "parameter_variation_additive_exact",
+                w,
+                sigma_q,
+                1.0 / mf.m,
+                "upper",
+                "sigma_max(K_i S_i) < 1/sigma_max(ΔG), exact G_j - G_i (additive small gain)",
+            )
     return {
         "trimmed": True,
         "message": "",
-        "kind": bound["kind"],
-        "note": bound["note"],
-        "m": bound["m_exact"],
-        "sigma_Q": bound["sigma_Q"],
-        "check": bound["exact"],
+        "kind": mf.kind,
+        "note": mf.note,
+        "m": mf.m,
+        "sigma_Q": sigma_q,
+        "check": _verdict_data(check),
         "exact": exact_check(plant_j, p["controller"]),
     }

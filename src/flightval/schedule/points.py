@@ -1,9 +1,9 @@
-"""Work done at envelope points, in plain data so that it crosses process boundaries.
+"""Design work at envelope points, in plain data so that it crosses process boundaries.
 
-Every function here takes and returns dicts of floats, lists and numpy arrays (no
-``control.StateSpace``, no CasADi expressions: neither pickles). The model backends are built
-once per process (:func:`init_worker` is the ``ProcessPoolExecutor`` initializer; the same cache
-serves an in-process run).
+:func:`design_batch` returns one :class:`NodeResult` per point: a frozen dataclass of floats,
+strings, dicts, lists and numpy arrays (no ``control.StateSpace``, no CasADi expressions:
+neither pickles), so it travels back from a worker process. The model backends come from the
+per-process cache of :mod:`flightval.schedule.nodes`.
 
 The plant a controller is closed around is the *physical block* of the design plant
 (``flightval.design.plant.DesignPlant``): airframe states picked from the linearisation plus the
@@ -14,117 +14,129 @@ controller of point i can be closed around the plant at j or at the midpoint.
 
 from __future__ import annotations
 
+import enum
 import math
-import os
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from flightval.design.plant import physical_plant, plant_template
-from flightval.errors import FlightvalError
+from flightval.schedule.check import exact_check
+from flightval.schedule.nodes import (
+    MODEL_ERRORS,
+    get_cached_model,
+    init_worker,
+    trim_and_linearize,
+    trim_from_data,
+    trim_to_data,
+)
 
-__all__ = ["design_batch", "init_worker", "trim_and_linearize"]
+__all__ = [
+    "NOT_A_CONTROLLER",
+    "NodeResult",
+    "NodeStatus",
+    "design_batch",
+    "design_point",
+    "get_cached_model",
+    "init_worker",
+    "scalar_gains",
+    "trim_and_linearize",
+]
 
 
 #: Message prefix of a design whose "controller" drives no plant input (an estimator).
 NOT_A_CONTROLLER = "not a feedback controller"
 
-#: What a backend raises for a point it cannot trim or linearise (JSBSim raises the builtins).
-_MODEL_ERRORS = (FlightvalError, ValueError, RuntimeError, np.linalg.LinAlgError)
+
+class NodeStatus(enum.Enum):
+    """How far the work at one node got."""
+
+    #: trimmed, linearised and designed, with a stable nominal closed loop
+    OK = "ok"
+    #: the trim or the linearisation failed
+    NOT_TRIMMED = "not_trimmed"
+    #: the recipe failed, or its controller does not fit the design plant
+    DESIGN_FAILED = "design_failed"
+    #: the design's outputs are not plant inputs (an estimator): there is no loop to check
+    NOT_A_CONTROLLER = "not_a_controller"
+    #: designed, but the nominal closed loop is unstable
+    UNSTABLE = "unstable"
 
 
-def get_cached_model(name: str, aircraft: str = "f16"):
-    """The model backend ``name`` for ``aircraft``, built once per process."""
-    os.environ.setdefault("JSBSIM_DEBUG", "0")
-    from flightval.models import cached_model
+@dataclass(frozen=True, eq=False)
+class NodeResult:
+    """The work done at one envelope node (picklable plain data; compared by identity, as it
+    holds arrays).
 
-    return cached_model(name, aircraft)
-
-
-def init_worker(aircraft: str, models: tuple[str, ...] = ("casadi",)) -> None:
-    """Executor initializer: build the model backends of this process once."""
-    for name in models:
-        get_cached_model(name, aircraft)
-
-
-# ---- trim and linearise ---------------------------------------------------------------------
-
-
-def trim_and_linearize(
-    model, vt_fps: float, alt_ft: float, xcg: float, gamma_rad: float, warm=None
-):
-    """Trim (wings level at γ) and linearise; returns (TrimResult, Linearization or None, msg).
-
-    ``warm`` is a TrimResult to start from, or None.
+    Attributes
+    ----------
+    vt_fps, alt_ft : the node [ft/s], [ft]
+    status : how far the work got (:class:`NodeStatus`)
+    message : why the node is not designed, or ''
+    trim : trim as plain data (:func:`flightval.schedule.nodes.trim_to_data`), None when not
+        trimmed and linearised
+    qbar_psf, mach : dynamic pressure [lbf/ft^2] and Mach number [-] at the trim (NaN when not
+        trimmed)
+    gains : scheduled gains by name (empty before the design)
+    controller : the controller as plain data ('A', 'B', 'C', 'D', names), or None
+    template : the design plant's template (``flightval.design.plant.plant_template``), or None
+    plant : the physical plant at the node (``flightval.design.plant.physical_plant``: actuator
+        commands [deg] to raw measured outputs), or None
+    nominal : the nominal closed-loop check (``flightval.schedule.check.exact_check``), or None
     """
-    from flightval.trim import FlightCondition
 
-    cond = FlightCondition(
-        vt_fps=float(vt_fps), alt_ft=float(alt_ft), xcg=float(xcg), gamma_rad=float(gamma_rad)
-    )
-    try:
-        trim = model.trim(cond, warm_start=warm)
-    except _MODEL_ERRORS as exc:
-        return None, None, f"trim failed: {exc}"
-    if not trim.converged:
-        return trim, None, f"trim did not converge: {trim.message or 'no reason given'}"
-    try:
-        lin = model.linearize(trim)
-    except _MODEL_ERRORS as exc:
-        return trim, None, f"linearisation failed: {exc}"
-    return trim, lin, ""
+    vt_fps: float
+    alt_ft: float
+    status: NodeStatus
+    message: str = ""
+    trim: dict | None = None
+    qbar_psf: float = math.nan
+    mach: float = math.nan
+    gains: dict[str, float] = field(default_factory=dict)
+    controller: dict | None = None
+    template: dict | None = None
+    plant: Any = None
+    nominal: dict | None = None
 
+    @property
+    def ok(self) -> bool:
+        """Trimmed, linearised and designed with a stable nominal loop."""
+        return self.status is NodeStatus.OK
 
-def _trim_from_data(data: dict | None, model_name: str):
-    """A TrimResult usable as a warm start, rebuilt from plain data (or None)."""
-    if not data:
-        return None
-    from flightval.trim import FlightCondition, TrimResult
+    @property
+    def key(self) -> tuple[float, float]:
+        """The node (vt_fps [ft/s], alt_ft [ft])."""
+        return (self.vt_fps, self.alt_ft)
 
-    cond = FlightCondition(**data["condition"])
-    return TrimResult(
-        converged=True,
-        cost=0.0,
-        x=np.asarray(data["x"], float),
-        u=np.asarray(data["u"], float),
-        condition=cond,
-        model=model_name,
-    )
-
-
-def _trim_to_data(trim) -> dict:
-    c = trim.condition
-    return {
-        "x": np.asarray(trim.x, float),
-        "u": np.asarray(trim.u, float),
-        "cost": float(trim.cost),
-        "condition": {
-            "vt_fps": c.vt_fps,
-            "alt_ft": c.alt_ft,
-            "xcg": c.xcg,
-            "gamma_rad": c.gamma_rad,
-        },
-    }
-
-
-# ---- plants -------------------------------------------------------------------------------
-
-
-def stability_summary(a_cl: np.ndarray) -> dict:
-    """Largest real part of the closed-loop eigenvalues [1/s] and whether all are < 0."""
-    eig = np.linalg.eigvals(a_cl) if a_cl.size else np.zeros(0)
-    worst = float(np.max(eig.real)) if eig.size else -math.inf
-    return {
-        "stable": bool(worst < 0.0),
-        "max_real": worst,
-        "eigenvalues": [[float(v.real), float(v.imag)] for v in eig],
-    }
+    def point_data(self) -> dict[str, Any]:
+        """The node as the plain dict the checks of :mod:`flightval.schedule.check` read
+        ('vt_fps', 'alt_ft', 'ok', 'message', and 'trim', 'plant', 'controller', ... when
+        known)."""
+        out: dict[str, Any] = {
+            "vt_fps": self.vt_fps,
+            "alt_ft": self.alt_ft,
+            "ok": self.ok,
+            "message": self.message,
+        }
+        if self.trim is not None:
+            out["trim"] = self.trim
+            out["qbar_psf"], out["mach"] = self.qbar_psf, self.mach
+        if self.controller is not None:
+            out.update(
+                gains=self.gains,
+                controller=self.controller,
+                template=self.template,
+                plant=self.plant,
+                nominal=self.nominal,
+            )
+        return out
 
 
 # ---- design at a batch of points ------------------------------------------------------------
 
 
-def scalar_gains(design) -> dict[str, float]:
+def scalar_gains(design: Any) -> dict[str, float]:
     """Named scalar gains of a design: the controller's ``gains``, else every entry of the
     design's gain matrices as 'K[i,j]'."""
     if design.controller.gains:
@@ -137,39 +149,49 @@ def scalar_gains(design) -> dict[str, float]:
     return out
 
 
-def design_point(model, spec: dict, vt_fps: float, alt_ft: float, warm) -> tuple[dict, Any]:
-    """Trim, linearise and design at one point; returns (plain result, TrimResult or None)."""
+def design_point(
+    model: Any, spec: dict, vt_fps: float, alt_ft: float, warm: Any
+) -> tuple[NodeResult, Any]:
+    """Trim, linearise and design at one point; returns (node result, TrimResult or None).
+
+    Parameters
+    ----------
+    model : model backend
+    spec : 'recipe', 'params', 'xcg' [fraction cbar], 'gamma_rad' [rad]
+    vt_fps, alt_ft : the node [ft/s], [ft]
+    warm : TrimResult to start the trim from, or None
+    """
     from flightval.design.recipes import design_recipe
 
-    out: dict[str, Any] = {
-        "vt_fps": float(vt_fps),
-        "alt_ft": float(alt_ft),
-        "ok": False,
-        "message": "",
-    }
+    node: dict[str, Any] = {"vt_fps": float(vt_fps), "alt_ft": float(alt_ft)}
     trim, lin, msg = trim_and_linearize(model, vt_fps, alt_ft, spec["xcg"], spec["gamma_rad"], warm)
     if lin is None:
-        out["message"] = msg
-        return out, None
-    out["trim"] = _trim_to_data(trim)
+        return NodeResult(**node, status=NodeStatus.NOT_TRIMMED, message=msg), None
     _, y = model.evaluate(trim.x, trim.u, xcg=spec["xcg"])
-    out["qbar_psf"], out["mach"] = float(y[2]), float(y[3])
+    trimmed: dict[str, Any] = {
+        **node,
+        "trim": trim_to_data(trim),
+        "qbar_psf": float(y[2]),
+        "mach": float(y[3]),
+    }
     try:
         design = design_recipe(spec["recipe"], lin, **spec["params"])
-    except (*_MODEL_ERRORS, ArithmeticError) as exc:
-        out["message"] = f"design failed: {exc}"
-        return out, trim
+    except (*MODEL_ERRORS, ArithmeticError) as exc:
+        failed = NodeResult(
+            **trimmed, status=NodeStatus.DESIGN_FAILED, message=f"design failed: {exc}"
+        )
+        return failed, trim
     ctrl = design.controller
     if not set(ctrl.commands) <= set(lin.inputs):
-        out["message"] = (
+        msg = (
             f"{NOT_A_CONTROLLER}: outputs {list(ctrl.commands)} are not plant inputs "
             f"({', '.join(lin.inputs)}); there is no loop to check"
         )
-        return out, trim
+        return NodeResult(**trimmed, status=NodeStatus.NOT_A_CONTROLLER, message=msg), trim
     plant_obj = getattr(design, "plant", None)
     if plant_obj is None or not hasattr(plant_obj, "phys_states"):
-        out["message"] = "design failed: the design does not expose its DesignPlant"
-        return out, trim
+        msg = "design failed: the design does not expose its DesignPlant"
+        return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg), trim
     template = plant_template(plant_obj)
     plant = physical_plant(lin, template)
     ctrl_data = {
@@ -187,37 +209,41 @@ def design_point(model, spec: dict, vt_fps: float, alt_ft: float, warm) -> tuple
         list(ctrl.measurements) != template["raw_outputs"]
         or list(ctrl.commands) != template["commands"]
     ):
-        out["message"] = (
+        msg = (
             f"design failed: controller measurements {list(ctrl.measurements)} / commands "
             f"{list(ctrl.commands)} differ from the design plant's raw outputs "
             f"{template['raw_outputs']} / commands {template['commands']}"
         )
-        return out, trim
+        return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg), trim
     gains = scalar_gains(design)
-    from flightval.schedule.check import exact_check
-
     nominal = exact_check(plant, ctrl_data)
-    out.update(
-        ok=True, gains=gains, controller=ctrl_data, template=template, plant=plant, nominal=nominal
-    )
+    status, msg = NodeStatus.OK, ""
     if not nominal["stable"]:
-        out["ok"] = False
-        out["message"] = (
-            f"design failed: nominal closed loop unstable (max Re λ = {nominal['max_real']:.4g})"
-        )
-    return out, trim
+        status = NodeStatus.UNSTABLE
+        msg = f"design failed: nominal closed loop unstable (max Re λ = {nominal['max_real']:.4g})"
+    designed = NodeResult(
+        **trimmed,
+        status=status,
+        message=msg,
+        gains=gains,
+        controller=ctrl_data,
+        template=template,
+        plant=plant,
+        nominal=nominal,
+    )
+    return designed, trim
 
 
-def design_batch(spec: dict) -> list[dict]:
+def design_batch(spec: dict) -> list[NodeResult]:
     """Design at a list of points in order, each trim warm-started from the previous one.
 
     Parameters
     ----------
-    spec : dict with 'aircraft', 'recipe', 'params', 'xcg', 'gamma_rad', 'points' (list of
-        (vt_fps, alt_ft)), 'warm' (plain trim data or None)
+    spec : dict with 'aircraft', 'recipe', 'params', 'xcg' [fraction cbar], 'gamma_rad' [rad],
+        'points' (list of (vt_fps [ft/s], alt_ft [ft])), 'warm' (plain trim data or None)
     """
     model = get_cached_model("casadi", spec["aircraft"])
-    warm = _trim_from_data(spec.get("warm"), "casadi")
+    warm = trim_from_data(spec.get("warm"), "casadi")
     results = []
     for vt, alt in spec["points"]:
         res, trim = design_point(model, spec, vt, alt, warm)
