@@ -1,0 +1,148 @@
+"""The ``[simulation]`` and ``[output]`` tables of the scenario schema (what is flown, what is
+written); the other tables are in ``flightval.scenario.schema``."""
+
+from __future__ import annotations
+
+from typing import get_args
+
+from flightval.scenario.choices import (
+    MODELS,
+    SIM_BYTES_PER_SAMPLE,
+    SIM_MEMORY_LIMIT_BYTES,
+    CommandChannel,
+    CommandKind,
+    GustLevel,
+    ReportKind,
+)
+from flightval.scenario.spec import Key, Table
+
+
+def _origin_problem(values: list) -> str | None:
+    if not values:
+        return None
+    if len(values) != 3 or not -90 <= values[0] <= 90 or not -180 <= values[1] <= 180:
+        return f"{values!r} is not [lat deg (-90..90), lon deg (-180..180), alt m]"
+    return None
+
+
+#: ``[simulation]`` with its array of tables ``[[simulation.command]]``.
+SIMULATION = Table(
+    {
+        "enabled": Key("bool", default=True, doc="run nonlinear simulations"),
+        "models": Key(
+            "list[str]",
+            default=["casadi"],
+            choices=MODELS,
+            unique=True,
+            doc="models flown (at least one when enabled)",
+        ),
+        "duration_s": Key(
+            "float",
+            default=10.0,
+            positive=True,
+            max=3600.0,
+            doc="simulated time per run [s]; duration_s x controller_rate_hz samples x "
+            f"~{SIM_BYTES_PER_SAMPLE / 1000:g} kB must stay within "
+            f"{SIM_MEMORY_LIMIT_BYTES / 1024**3:g} GiB per run",
+        ),
+        "controller_rate_hz": Key(
+            "float",
+            default=100.0,
+            positive=True,
+            max=2000.0,
+            doc="sample rate of the controller software [Hz] (sampled and held; the "
+            "plant is integrated at 0.01 s or finer whatever this rate)",
+        ),
+        "gust": Key(
+            "str", default="none", choices=get_args(GustLevel), doc="Dryden intensity level"
+        ),
+        "gust_sigma_fps": Key(
+            "float",
+            default=0.0,
+            min=0.0,
+            max=100.0,
+            doc="overrides the level's vertical intensity when > 0",
+        ),
+        "gust_scale_ft": Key(
+            "float",
+            default=0.0,
+            min=0.0,
+            doc="overrides the standard's scale lengths when > 0 [ft]",
+        ),
+        "seeds": Key(
+            "list[int]",
+            default=[0],
+            min=0,
+            unique=True,
+            doc="one run per seed and point (at least one when enabled)",
+        ),
+        "sensor_noise": Key("bool", default=False, doc="add sensor noise"),
+        "monte_carlo_runs": Key(
+            "int", default=0, min=0, max=100000, doc="extra seeded runs per point (0: none)"
+        ),
+        "points": Key(
+            "list[int]",
+            default=[],
+            min=0,
+            unique=True,
+            doc="indices of envelope points to simulate (empty: all)",
+        ),
+        "designs": Key(
+            "list[int]",
+            default=[],
+            min=0,
+            unique=True,
+            doc="indices of [[design]] entries flown together (empty: all controllers)",
+        ),
+        "scheduled": Key(
+            "bool",
+            default=True,
+            doc="fly the gain schedule over the grid when every point was designed",
+        ),
+        "command": Table(
+            {
+                "kind": Key(
+                    "str",
+                    default="step",
+                    choices=get_args(CommandKind),
+                    doc="command shape",
+                ),
+                "channel": Key(
+                    "str",
+                    default="q",
+                    choices=get_args(CommandChannel),
+                    doc="controller reference it drives",
+                ),
+                "amplitude": Key("float", default=0.0, doc="[rad] or [rad/s] or [g] per channel"),
+                "start_s": Key("float", default=1.0, min=0.0, doc="command start [s]"),
+                "width_s": Key(
+                    "float",
+                    default=2.0,
+                    positive=True,
+                    doc="doublet half-width, ramp duration, bank hold time [s]",
+                ),
+            },
+            many=True,
+        ),
+    }
+)
+
+#: ``[output]``.
+OUTPUT = Table(
+    {
+        "log_dir": Key("str", default="logs", doc="where logs and the report go"),
+        "geodetic_origin": Key(
+            "list[float]",
+            default=[],
+            check=_origin_problem,
+            doc="[lat deg, lon deg, alt m] of north = east = 0: logs get a LocationFix",
+        ),
+        "plots": Key("bool", default=True, doc="write figures (σ-plots, time histories)"),
+        "report": Key(
+            "str",
+            default="html",
+            choices=get_args(ReportKind),
+            doc="report format in the run folder",
+        ),
+    }
+)
