@@ -21,6 +21,7 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")
 
 from flightval.models.casadi_f16 import CasadiF16
 from flightval.models.jsbsim_f16 import JSBSimF16
+from flightval.models.session import ModelSession
 from flightval.simulate import Doublet, SimConfig, make_gust, simulate_casadi, simulate_jsbsim
 from flightval.simulate.handmade import pitch_rate_pi
 from flightval.simulate.montecarlo import make_cases, run_monte_carlo, warm_worker
@@ -59,6 +60,12 @@ def mc_throughput(workers: int, cfg: SimConfig, n_cases: int) -> float:
 
 
 def main() -> None:
+    with ModelSession() as session:
+        run(session)
+
+
+def run(session: ModelSession) -> None:
+    """The benchmark, with compiled loops and the JSBSim aircraft folder kept in ``session``."""
     cfg = SimConfig(duration_s=DURATION_S, dt_s=0.01)
     model = CasadiF16()
     trim = model.trim(COND)
@@ -70,12 +77,17 @@ def main() -> None:
     )
 
     t0 = time.perf_counter()
-    first = simulate_casadi(model, trim, ctrl, cfg, commands=COMMANDS, gust=gust, seed=7)
+    first = simulate_casadi(
+        model, trim, ctrl, cfg, commands=COMMANDS, gust=gust, seed=7, session=session
+    )
     print(f"casadi first run (build + JIT {first.info['jit']}): {time.perf_counter() - t0:.2f} s")
     cas_wall, cas_cpu, rc = best_of(
-        lambda: simulate_casadi(model, trim, ctrl, cfg, commands=COMMANDS, gust=gust, seed=7), 7
+        lambda: simulate_casadi(
+            model, trim, ctrl, cfg, commands=COMMANDS, gust=gust, seed=7, session=session
+        ),
+        7,
     )
-    jsb = JSBSimF16(dt_s=cfg.dt_s)
+    jsb = JSBSimF16(dt_s=cfg.dt_s, session=session)
     jtrim = jsb.trim(COND)
     jsb_wall, jsb_cpu, rj = best_of(
         lambda: simulate_jsbsim(

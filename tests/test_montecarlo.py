@@ -27,7 +27,7 @@ def _cases():
 
 
 def _key(records):
-    return [(r["case_id"], r["ok"], r.get("rms_deviation"), r.get("final_state")) for r in records]
+    return [(r.case_id, r.ok, r.rms_deviation, r.final_state) for r in records]
 
 
 @pytest.fixture(scope="module")
@@ -39,14 +39,30 @@ def test_failures_are_reported_without_losing_the_others(serial):
     recs = serial.records
     assert len(recs) == 8 and serial.n_ok == 4
     for r in recs:
-        if r["condition"]["vt_fps"] == 50.0:
-            assert not r["ok"] and "trim did not converge" in r["error"]
+        if r.condition["vt_fps"] == 50.0:
+            assert not r.ok and r.error is not None and "trim did not converge" in r.error
         else:
-            assert r["ok"] and not r["departed"]
+            assert r.ok and not r.departed
     # seeds differ between cases of the same point; perturbations change the response
-    ok = [r for r in recs if r["ok"]]
-    assert len({r["rms_deviation"]["alpha_rad"] for r in ok}) == 4
-    assert {r["overrides"].get("mass_slug") for r in ok} == {None, 670.0}
+    ok = [r for r in recs if r.ok]
+    assert len({r.rms_deviation["alpha_rad"] for r in ok if r.rms_deviation}) == 4
+    assert {r.overrides.get("mass_slug") for r in ok} == {None, 670.0}
+
+
+def test_record_json_keeps_the_dict_shape(serial):
+    """A record's JSON form has the keys of a finished run, or of a failure, in this order."""
+    from flightval.serialize import to_jsonable
+
+    done = [
+        "case_id", "ok", "model", "condition", "overrides", "seed_spawn_key", "departed",
+        "departure_reason", "departure_time_s", "rms_deviation", "max_abs_surface_deg",
+        "final_state", "wall_time_s",
+    ]  # fmt: skip
+    failed = ["case_id", "ok", "model", "condition", "overrides", "error", "traceback"]
+    for r in serial.records:
+        assert list(to_jsonable(r)) == (done if r.ok else failed)
+        assert to_jsonable(r) == r.to_dict()
+    assert serial.to_dict()["records"] == [r.to_dict() for r in serial.records]
 
 
 @pytest.mark.slow
@@ -76,8 +92,8 @@ def test_jsbsim_case_runs_in_a_sweep():
     )
     res = run_monte_carlo([case], workers=0, progress=False)
     (rec,) = res.records
-    assert rec["ok"], rec.get("error")
-    assert rec["model"] == "jsbsim" and not rec["departed"]
+    assert rec.ok, rec.error
+    assert rec.model == "jsbsim" and not rec.departed
     assert res.to_dict()["n_ok"] == 1
 
 

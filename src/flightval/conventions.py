@@ -66,3 +66,9 @@ UNITS: dict[str, str] = {**STATE_UNITS, **INPUT_UNITS, **WIND_UNITS, **OUTPUT_UN
 #: Degrees per radian, as used by the Stevens & Lewis table look-ups.
 RAD2DEG: float = 180.0 / math.pi
 DEG2RAD: float = math.pi / 180.0
+
+#: Position of each name in its vector (``x[STATE_INDEX["alt"]]`` is the altitude).
+STATE_INDEX: dict[str, int] = {n: i for i, n in enumerate(STATE_NAMES)}
+INPUT_INDEX: dict[str, int] = {n: i for i, n in enumerate(INPUT_NAMES)}
+WIND_INDEX: dict[str, int] = {n: i for i, n in enumerate(WIND_NAMES)}
+OUTPUT_INDEX: dict[str, int] = {n: i for i, n in enumerate(OUTPUT_NAMES)}

@@ -296,13 +296,13 @@ class CasadiF16:
     def trimmer(self):
         """The compiled trim solver of this model (built on first use, then reused)."""
         if self._trimmer is None:
-            from flightval.trim import CasadiTrimmer
+            from flightval.models.casadi_trim import CasadiTrimmer
 
             self._trimmer = CasadiTrimmer(self)
         return self._trimmer
 
     def trim(self, condition, warm_start=None):
-        """Trim at a flight condition (see ``flightval.trim.CasadiTrimmer.solve``).
+        """Trim at a flight condition (see ``flightval.models.casadi_trim.CasadiTrimmer.solve``).
 
         Parameters
         ----------

@@ -3,7 +3,9 @@
 Public API: ``simulate_casadi``, ``simulate_jsbsim``, ``SimConfig`` (with ``ActuatorSpec``,
 ``SensorSpec``, ``DepartureLimits``), ``ControllerSchedule``, the commands ``Step``,
 ``Doublet``, ``Ramp``, ``BankToBank``, ``Tabulated``, ``SimResult``, ``make_gust``,
-``linear_gust_rms`` and ``run_monte_carlo`` (``flightval.simulate.montecarlo``).
+``linear_gust_rms`` and ``run_monte_carlo`` (``flightval.simulate.montecarlo``), whose
+records are ``MonteCarloRecord``. Functions that reuse compiled loops, models or trims take a
+``flightval.models.session.ModelSession`` as the keyword ``session``.
 """
 
 from flightval.simulate.commands import BankToBank, Doublet, Ramp, Step, Tabulated
@@ -17,6 +19,7 @@ from flightval.simulate.config import (
 from flightval.simulate.linear_check import LinearGustRms, linear_gust_rms
 from flightval.simulate.montecarlo import (
     MonteCarloCase,
+    MonteCarloRecord,
     MonteCarloResult,
     make_cases,
     run_monte_carlo,
@@ -32,6 +35,7 @@ __all__ = [
     "Doublet",
     "LinearGustRms",
     "MonteCarloCase",
+    "MonteCarloRecord",
     "MonteCarloResult",
     "Ramp",
     "SensorSpec",

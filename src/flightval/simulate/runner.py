@@ -11,12 +11,15 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flightval.conventions import STATE_NAMES, WIND_NAMES
+from flightval.conventions import OUTPUT_INDEX, STATE_INDEX, STATE_NAMES, WIND_NAMES
 from flightval.design.controller import LinearController
 from flightval.errors import InputError
+from flightval.models.protocol import CasadiLoopModel
+from flightval.models.session import ModelSession
 from flightval.simulate.casadi_loop import run_casadi_loop
 from flightval.simulate.commands import Command, reference_sequence
 from flightval.simulate.config import SURFACES, ControllerSchedule, SimConfig
@@ -32,6 +35,12 @@ from flightval.turbulence import (
     dryden_parameters,
     generate_gusts,
 )
+
+if TYPE_CHECKING:
+    from flightval.models.jsbsim_f16 import JSBSimF16
+
+_VT, _ALPHA, _BETA, _ALT = (STATE_INDEX[n] for n in ("vt", "alpha", "beta", "alt"))
+_MACH = OUTPUT_INDEX["mach"]
 
 JSBSIM_GUST_NOTE = (
     "rotational gusts (p_w, q_w, r_w) act on the CasADi model only; JSBSim receives the "
@@ -133,7 +142,7 @@ def _events(trim, commands, departed, reason, t_dep, t_end, u_cmd, surf, cfg, t_
 
 
 def simulate_casadi(
-    model,
+    model: CasadiLoopModel,
     trim: TrimResult,
     controller: LinearController | ControllerSchedule,
     cfg: SimConfig | None = None,
@@ -142,6 +151,7 @@ def simulate_casadi(
     gust: GustHistory | None = None,
     seed=0,
     xcg: float | None = None,
+    session: ModelSession | None = None,
 ) -> SimResult:
     """Closed-loop run of the CasADi model from its trim.
 
@@ -156,6 +166,7 @@ def simulate_casadi(
     gust : body-axis gust history at ``cfg.dt_s`` (None: calm air)
     seed : run seed (int or SeedSequence) for the sensor noise
     xcg : centre of gravity [fraction of cbar] (default: the trim condition's)
+    session : keeps the compiled closed loop for later runs (None: compiled for this call)
     """
     cfg = cfg or SimConfig()
     if not trim.converged:
@@ -168,7 +179,7 @@ def simulate_casadi(
     st = _stations_for(model_eval, controller, trim, cfg)
     n = cfg.n_steps
     t_s = np.arange(n) * cfg.dt_s
-    w0 = st.weights(trim.x[0], trim.x[11])
+    w0 = st.weights(trim.x[_VT], trim.x[_ALT])
     r_trim0 = np.tensordot(w0, st.r_trim, axes=(0, 0))
     ref = reference_sequence(tuple(commands), st.references, r_trim0, t_s)
     gust_arr = _gust_array(gust, cfg)
@@ -183,6 +194,7 @@ def simulate_casadi(
         gust_arr,
         noise,
         ref,
+        session=session,
     )
     k = out["n"]
     t_end = float(t_s[k - 1]) if k else 0.0
@@ -241,7 +253,7 @@ def simulate_casadi(
 
 
 def simulate_jsbsim(
-    jsb,
+    jsb: JSBSimF16 | None,
     condition: FlightCondition,
     controller: LinearController | ControllerSchedule,
     cfg: SimConfig | None = None,
@@ -250,6 +262,7 @@ def simulate_jsbsim(
     gust: GustHistory | None = None,
     seed=0,
     trim: TrimResult | None = None,
+    session: ModelSession | None = None,
 ) -> SimResult:
     """Closed-loop run of JSBSim's F-16 from its own trim at ``condition``.
 
@@ -266,13 +279,15 @@ def simulate_jsbsim(
         commands are held over its period while JSBSim steps ``jsbsim_substeps`` times.
     condition : flight condition to trim at
     trim : JSBSim's trim at the condition, if already computed
+    session : the session a model created here (``jsb`` None) loads its aircraft from (None:
+        a private one)
     """
     from flightval.models.jsbsim_f16 import JSBSimF16
 
     cfg = cfg or SimConfig()
     h = cfg.jsbsim_step_s
     if jsb is None:
-        jsb = JSBSimF16(dt_s=h)
+        jsb = JSBSimF16(dt_s=h, session=session)
     if abs(jsb.dt_s - h) > 1e-12:
         raise InputError(
             f"JSBSim dt_s={jsb.dt_s:g}: the run needs dt_s / jsbsim_substeps = {h:g} s"
@@ -294,7 +309,7 @@ def simulate_jsbsim(
     n = cfg.n_steps
     t_s = np.arange(n) * cfg.dt_s
     nm, _, nc, _, ng, kv, ka = st.dims
-    w0 = st.weights(x0[0], x0[11])
+    w0 = st.weights(x0[_VT], x0[_ALT])
     Ad, Bd, Cd, Dd, y_trim, u_trim, r_trim, gains = st.blend(w0)
     ref = reference_sequence(tuple(commands), st.references, r_trim, t_s)
     gust_arr = _gust_array(gust, cfg)
@@ -319,15 +334,15 @@ def simulate_jsbsim(
         y = sess.outputs()
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             code = 1
-        elif x[1] < dlim[0] or x[1] > dlim[1]:
+        elif x[_ALPHA] < dlim[0] or x[_ALPHA] > dlim[1]:
             code = 2
-        elif abs(x[2]) > dlim[2]:
+        elif abs(x[_BETA]) > dlim[2]:
             code = 3
-        elif x[11] < dlim[3]:
+        elif x[_ALT] < dlim[3]:
             code = 4
-        elif y[3] > dlim[4]:
+        elif y[_MACH] > dlim[4]:
             code = 5
-        elif x[0] < dlim[5]:
+        elif x[_VT] < dlim[5]:
             code = 6
         else:
             code = 0
@@ -338,7 +353,7 @@ def simulate_jsbsim(
         else:
             used = meas
         if scheduled:
-            Ad, Bd, Cd, Dd, y_trim, u_trim, r_trim, gains = st.blend(st.weights(x[0], x[11]))
+            Ad, Bd, Cd, Dd, y_trim, u_trim, r_trim, gains = st.blend(st.weights(x[_VT], x[_ALT]))
         v = np.concatenate([used - y_trim, ref[k] - r_trim])
         u_cmd = u_trim + st.S_cmd @ (Cd @ xc + Dd @ v)
         logs["xc"][k] = xc

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flightval.conventions import INPUT_NAMES
+from flightval.conventions import INPUT_NAMES, STATE_INDEX
 from flightval.design.controller import LinearController
 from flightval.simulate.config import (
     SIGNAL_NAMES,
@@ -133,8 +133,8 @@ def build_stations(
         alt_grid = np.asarray(controller.alt_grid_ft, float)
     else:
         ctrls = [controller]
-        vt_grid = np.array([trims_outputs[0][0].x[0]])
-        alt_grid = np.array([trims_outputs[0][0].x[11]])
+        vt_grid = np.array([trims_outputs[0][0].x[STATE_INDEX["vt"]]])
+        alt_grid = np.array([trims_outputs[0][0].x[STATE_INDEX["alt"]]])
     c0 = ctrls[0]
     for c in ctrls:
         check_controller(c)

@@ -98,22 +98,21 @@ turned into a not-converged TrimResult naming the condition, FGLinearization ove
 Package layout
 --------------
 * ``conversions``: constants, unit mappings, ``quiet_stdout`` and small shared helpers;
-* ``airframe``: the patched bare-airframe ``f16/`` folder (``patched_aircraft_dir``) and
-  ``new_fdm``;
+* ``airframe``: the patched bare-airframe ``f16/`` folder (``write_patched_aircraft``,
+  ``patched_aircraft_dir``) and ``new_fdm``;
 * ``fdm_io``: reading states, controls, outputs and derivatives from an FDM, writing ICs;
 * ``trimming``: the coordinated-turn trim and trim checks;
 * ``session``: ``JSBSimSession``, the stepping session;
 * ``backend``: ``JSBSimF16``, the model class (trim, linearise, session).
 
-Every name of the former single module is re-exported here. The process-wide cache
-``_patched_root`` lives in ``airframe`` only; reading ``jsbsim_f16._patched_root`` is
-forwarded there (module ``__getattr__``) so that it is always the one current object.
+Every name of the former single module is re-exported here. There is no module-level cache:
+the patched folder belongs to a ``flightval.models.session.ModelSession`` (the model's, or a
+private one per model when none is given).
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")  # before any submodule imports jsbsim
 
@@ -127,6 +126,7 @@ from flightval.models.jsbsim_f16.airframe import _patch_bare_airframe as _patch_
 from flightval.models.jsbsim_f16.airframe import (
     new_fdm,
     patched_aircraft_dir,
+    write_patched_aircraft,
 )
 from flightval.models.jsbsim_f16.backend import JSBSimF16
 from flightval.models.jsbsim_f16.conversions import _STATE_COUNT as _STATE_COUNT
@@ -168,16 +168,6 @@ from flightval.models.jsbsim_f16.trimming import _modes as _modes
 from flightval.models.jsbsim_f16.trimming import _turn_trim as _turn_trim
 from flightval.models.jsbsim_f16.trimming import _validate as _validate
 
-
-def __getattr__(name: str) -> Any:
-    """Forward ``_patched_root`` to ``airframe`` (the single cache object)."""
-    if name == "_patched_root":
-        from flightval.models.jsbsim_f16 import airframe
-
-        return airframe._patched_root
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = [
     "JSBSimF16",
     "JSBSimSession",
@@ -186,4 +176,5 @@ __all__ = [
     "power_from_jsbsim",
     "throttle_from_jsbsim",
     "throttle_to_jsbsim",
+    "write_patched_aircraft",
 ]

@@ -1,9 +1,10 @@
 """The patched bare-airframe F-16 aircraft folder and FDM loading.
 
 Holds the textual patches to JSBSim's shipped ``f16.xml`` (roll and yaw override switches
-gated by ``fcs/fbw-override``, see the package docstring), the per-process temporary root
-folder with the patched ``f16/`` (``patched_aircraft_dir``, cached in ``_patched_root``)
-and ``new_fdm``, which loads it into a fresh, quiet ``FGFDMExec``.
+gated by ``fcs/fbw-override``, see the package docstring), the writer of the patched
+``f16/`` folder (``write_patched_aircraft``; a ``ModelSession`` owns the temporary folder it is
+written to, ``ModelSession.jsbsim_aircraft_dir``) and ``new_fdm``, which loads it into a fresh,
+quiet ``FGFDMExec``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from flightval.errors import InputError
 from flightval.models.jsbsim_f16.conversions import quiet_stdout
@@ -19,7 +21,8 @@ from flightval.models.jsbsim_f16.conversions import quiet_stdout
 os.environ.setdefault("JSBSIM_DEBUG", "0")
 import jsbsim  # JSBSIM_DEBUG must be set before this import
 
-_patched_root: tempfile.TemporaryDirectory | None = None
+if TYPE_CHECKING:
+    from flightval.models.session import ModelSession
 
 
 # --------------------------------------------------------------------------- patched aircraft
@@ -70,28 +73,57 @@ def _patch_bare_airframe(xml: str) -> str:
     return xml.replace(_YAW_ANCHOR, _YAW_PATCH)
 
 
-def patched_aircraft_dir() -> Path:
-    """Folder holding ``f16/`` with the bare-airframe patch (built once per process)."""
-    global _patched_root
-    if _patched_root is None:
-        root = tempfile.TemporaryDirectory(prefix="flightval-jsbsim-")
-        src = Path(jsbsim.get_default_root_dir()) / "aircraft" / "f16"
-        dst = Path(root.name) / "f16"
-        shutil.copytree(src, dst)
-        xml = (src / "f16.xml").read_text()
-        (dst / "f16.xml").write_text(_patch_bare_airframe(xml))
-        _patched_root = root
-    return Path(_patched_root.name)
+def write_patched_aircraft(root: Path) -> Path:
+    """Write JSBSim's shipped ``f16/`` folder with the bare-airframe patch into ``root``.
+
+    Returns
+    -------
+    root, the folder holding ``f16/``
+    """
+    src = Path(jsbsim.get_default_root_dir()) / "aircraft" / "f16"
+    dst = Path(root) / "f16"
+    shutil.copytree(src, dst)
+    xml = (src / "f16.xml").read_text()
+    (dst / "f16.xml").write_text(_patch_bare_airframe(xml))
+    return Path(root)
 
 
-def new_fdm(dt_s: float, aircraft: str | Path = "f16") -> jsbsim.FGFDMExec:
-    """A fresh FGFDMExec with the patched bare-airframe F-16 loaded, quiet."""
+def patched_aircraft_dir(*, session: ModelSession | None = None) -> Path:
+    """Folder holding ``f16/`` with the bare-airframe patch.
+
+    Parameters
+    ----------
+    session : the session owning the folder (built once per session, removed by its
+        ``close()``); None: a new temporary folder that the caller owns and removes
+    """
+    if session is not None:
+        return session.jsbsim_aircraft_dir()
+    return write_patched_aircraft(Path(tempfile.mkdtemp(prefix="flightval-jsbsim-")))
+
+
+def new_fdm(
+    dt_s: float, aircraft: str | Path = "f16", *, session: ModelSession | None = None
+) -> jsbsim.FGFDMExec:
+    """A fresh FGFDMExec with the patched bare-airframe F-16 loaded, quiet.
+
+    Parameters
+    ----------
+    dt_s : integration step [s]
+    aircraft : JSBSim aircraft name (only 'f16')
+    session : the session whose patched aircraft folder is loaded (None: a private session
+        for this call; the folder is only read while the model loads)
+    """
     if Path(str(aircraft)).name != "f16":
         raise InputError(f"--aircraft {aircraft!r}: the JSBSim backend supports: f16")
+    if session is None:
+        from flightval.models.session import ModelSession
+
+        with ModelSession() as private:
+            return new_fdm(dt_s, aircraft, session=private)
     with quiet_stdout():
         fdm = jsbsim.FGFDMExec(str(jsbsim.get_default_root_dir()))
         fdm.set_debug_level(0)
-        fdm.set_aircraft_path(str(patched_aircraft_dir()))
+        fdm.set_aircraft_path(str(session.jsbsim_aircraft_dir()))
         loaded = fdm.load_model("f16")
     if not loaded:
         raise RuntimeError("JSBSim could not load the patched f16 model")

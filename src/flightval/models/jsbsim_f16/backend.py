@@ -37,6 +37,7 @@ from flightval.models.jsbsim_f16.fdm_io import (
 )
 from flightval.models.jsbsim_f16.session import JSBSimSession
 from flightval.models.jsbsim_f16.trimming import _cannot_trim, _modes, _turn_trim, _validate
+from flightval.models.session import ModelSession
 from flightval.trim import FlightCondition, TrimResult
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")
@@ -51,16 +52,25 @@ class JSBSimF16:
     ----------
     aircraft : JSBSim aircraft name (only 'f16')
     dt_s : integration step [s]
+    session : the session owning the patched aircraft folder every FDM of this model is loaded
+        from (None: a private session owned by this model, its folder removed with the model)
     """
 
     name = "jsbsim"
 
-    def __init__(self, aircraft: str | Path = "f16", dt_s: float = 1.0 / 120.0) -> None:
+    def __init__(
+        self,
+        aircraft: str | Path = "f16",
+        dt_s: float = 1.0 / 120.0,
+        *,
+        session: ModelSession | None = None,
+    ) -> None:
         self.aircraft = "f16"
         if Path(str(aircraft)).name != "f16":
             raise InputError(f"--aircraft {str(aircraft)!r}: the JSBSim backend supports: f16")
         self.dt_s = float(dt_s)
-        self.fdm = new_fdm(self.dt_s, aircraft)
+        self._session = ModelSession() if session is None else session
+        self.fdm = new_fdm(self.dt_s, aircraft, session=self._session)
         self._last_condition: FlightCondition | None = None
 
     # ---- trim
@@ -286,7 +296,7 @@ class JSBSimF16:
     def _trim_fresh(self, c: FlightCondition) -> tuple[bool, str]:
         """Trim on a newly loaded FDM (about 5 ms): JSBSim's IC and FCS keep values from
         earlier trims and perturbations, which would make a trim depend on its history."""
-        self.fdm = new_fdm(self.dt_s, self.aircraft)
+        self.fdm = new_fdm(self.dt_s, self.aircraft, session=self._session)
         return self._trim_fdm(self.fdm, c)
 
     # ---- simulation
@@ -294,7 +304,7 @@ class JSBSimF16:
         """A stepping session on its own FDM, started at the trim point."""
         if not trim.converged:
             raise ValueError(f"cannot start a session from a failed trim: {trim.message}")
-        fdm = new_fdm(self.dt_s, self.aircraft)
+        fdm = new_fdm(self.dt_s, self.aircraft, session=self._session)
         ok, message = self._trim_fdm(fdm, trim.condition)
         if not ok:
             raise RuntimeError(message)

@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from flightval.conventions import RAD2DEG
+from flightval.conventions import RAD2DEG, STATE_INDEX
 from flightval.models.jsbsim_f16.conversions import (
     _STATE_COUNT,
     AILERON_DEG_PER_NORM,
@@ -44,6 +44,8 @@ _STATE_PROPS = (
     "velocities/r-rad_sec",
 )
 
+_I = STATE_INDEX
+
 
 def _wind_axes(u_fps: float, v_fps: float, w_fps: float) -> tuple[float, float, float]:
     """(vt [ft/s], alpha [rad], beta [rad]) of a body-axis velocity (Stevens & Lewis eq. 2.3-6)."""
@@ -56,14 +58,14 @@ def _read_state(fdm: jsbsim.FGFDMExec, origin: tuple[float, float]) -> np.ndarra
     x = np.empty(_STATE_COUNT)
     for i, p in enumerate(_STATE_PROPS):
         x[i] = fdm[p]
-    x[:3] = _wind_axes(x[0], x[1], x[2])
-    x[5] = _wrap_angle(x[5])
+    x[:3] = _wind_axes(x[_I["vt"]], x[_I["alpha"]], x[_I["beta"]])
+    x[_I["psi"]] = _wrap_angle(x[_I["psi"]])
     radius = fdm["position/radius-to-vehicle-ft"]
     lat = fdm["position/lat-gc-rad"]
-    x[9] = (lat - origin[0]) * radius
-    x[10] = (fdm["position/long-gc-rad"] - origin[1]) * radius * math.cos(lat)
-    x[11] = fdm["position/h-sl-ft"]
-    x[12] = power_from_jsbsim(fdm["propulsion/engine/n2"], fdm["fcs/throttle-pos-norm"])
+    x[_I["north"]] = (lat - origin[0]) * radius
+    x[_I["east"]] = (fdm["position/long-gc-rad"] - origin[1]) * radius * math.cos(lat)
+    x[_I["alt"]] = fdm["position/h-sl-ft"]
+    x[_I["power"]] = power_from_jsbsim(fdm["propulsion/engine/n2"], fdm["fcs/throttle-pos-norm"])
     return x
 
 
@@ -116,7 +118,9 @@ def _state_derivative(fdm: jsbsim.FGFDMExec) -> np.ndarray:
 def _trim_cost(xdot: np.ndarray) -> float:
     """Stevens & Lewis trim cost 2 vt'^2 + 100 (alpha'^2 + beta'^2) + 10 (p'^2 + q'^2 + r'^2)."""
     return float(
-        2 * xdot[0] ** 2 + 100 * (xdot[1] ** 2 + xdot[2] ** 2) + 10 * np.sum(xdot[6:9] ** 2)
+        2 * xdot[_I["vt"]] ** 2
+        + 100 * (xdot[_I["alpha"]] ** 2 + xdot[_I["beta"]] ** 2)
+        + 10 * np.sum(xdot[6:9] ** 2)
     )
 
 
@@ -126,19 +130,19 @@ def _ic_snapshot(fdm: jsbsim.FGFDMExec) -> dict[str, float]:
 
 def _apply_ic(fdm: jsbsim.FGFDMExec, x: np.ndarray, ic0: dict[str, float]) -> None:
     """Write a 13-state (power ignored) into the IC: attitude first, then body velocity."""
-    vt, alpha, beta = x[0], x[1], x[2]
+    vt, alpha, beta = x[_I["vt"]], x[_I["alpha"]], x[_I["beta"]]
     fdm["ic/lat-geod-rad"] = ic0["lat"]
     fdm["ic/long-gc-rad"] = ic0["lon"]
-    fdm["ic/h-sl-ft"] = x[11]
-    fdm["ic/phi-rad"] = x[3]
-    fdm["ic/theta-rad"] = x[4]
-    fdm["ic/psi-true-rad"] = x[5]
+    fdm["ic/h-sl-ft"] = x[_I["alt"]]
+    fdm["ic/phi-rad"] = x[_I["phi"]]
+    fdm["ic/theta-rad"] = x[_I["theta"]]
+    fdm["ic/psi-true-rad"] = x[_I["psi"]]
     fdm["ic/u-fps"] = vt * math.cos(alpha) * math.cos(beta)
     fdm["ic/v-fps"] = vt * math.sin(beta)
     fdm["ic/w-fps"] = vt * math.sin(alpha) * math.cos(beta)
-    fdm["ic/p-rad_sec"] = x[6]
-    fdm["ic/q-rad_sec"] = x[7]
-    fdm["ic/r-rad_sec"] = x[8]
+    fdm["ic/p-rad_sec"] = x[_I["p"]]
+    fdm["ic/q-rad_sec"] = x[_I["q"]]
+    fdm["ic/r-rad_sec"] = x[_I["r"]]
 
 
 def _apply_controls_static(
@@ -149,7 +153,8 @@ def _apply_controls_static(
     fdm["fcs/elevator-cmd-norm"] = u[1] / ELEVATOR_DEG_PER_NORM
     fdm["fcs/aileron-cmd-norm"] = -u[2] / AILERON_DEG_PER_NORM
     fdm["fcs/rudder-cmd-norm"] = u[3] / RUDDER_DEG_PER_NORM
-    ned = _body_to_ned(x[3], x[4], x[5]) @ np.asarray(wind_body, dtype=float)
+    attitude = x[_I["phi"]], x[_I["theta"]], x[_I["psi"]]
+    ned = _body_to_ned(*attitude) @ np.asarray(wind_body, dtype=float)
     fdm["atmosphere/gust-north-fps"] = ned[0]
     fdm["atmosphere/gust-east-fps"] = ned[1]
     fdm["atmosphere/gust-down-fps"] = ned[2]

@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from flightval.conventions import DEG2RAD, RAD2DEG
+from flightval.conventions import DEG2RAD, RAD2DEG, STATE_INDEX
 from flightval.errors import InputError
 from flightval.models.jsbsim_f16.conversions import _STATE_COUNT
 from flightval.models.jsbsim_f16.fdm_io import _apply_ic, _state_derivative
@@ -73,7 +73,7 @@ def _turn_trim(fdm: jsbsim.FGFDMExec, c: FlightCondition) -> tuple[bool, str]:
         x[:6] = (c.vt_fps, alpha, beta, phi, theta, 0.0)
         x[6:9] = (-w * math.sin(theta), w * math.sin(phi) * math.cos(theta),
                   w * math.cos(phi) * math.cos(theta))  # fmt: skip
-        x[11] = c.alt_ft
+        x[STATE_INDEX["alt"]] = c.alt_ft
         _apply_ic(fdm, x, {"lat": lat, "lon": lon})
         fdm["fcs/throttle-cmd-norm"] = z[0]
         fdm["fcs/elevator-cmd-norm"] = z[1]
