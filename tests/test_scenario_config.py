@@ -100,8 +100,6 @@ def test_config_equals_the_validated_data(path):
         assert dict(d.params).keys() == raw["params"].keys()
     commands = sc["simulation"]["command"]
     assert [c.kind for c in cfg.simulation.command] == [c["kind"] for c in commands]
-    for table in ("envelope", "design", "simulation"):
-        assert cfg[table] == sc[table]  # dict-style reading of scenario.config still works
 
 
 def test_config_is_frozen_and_read_only(tmp_path):
@@ -140,8 +138,6 @@ def test_a_table_that_disagrees_with_its_dataclass_is_refused():
     broken = {**data, "output": {**data["output"], "extra": 1}}
     with pytest.raises(ValueError, match=r"'output'.*OutputConfig"):
         ScenarioConfig.from_validated(broken)
-    with pytest.raises(KeyError):
-        ScenarioConfig.from_validated(data)["nope"]
 
 
 def test_scenario_and_config_pickle_and_copy():

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from flightval.analysis.sigma import singular_values
+from flightval.design.controller import LinearController
 from flightval.errors import InputError
-from flightval.lti import close_loop
+from flightval.lti import LinearSystem, close_loop
 from flightval.schedule import GainSchedule
 from flightval.schedule.check import _loop, loop_responses
 
@@ -96,13 +97,14 @@ def _random_loop(seed: int):
             "C": rng.normal(size=(2, 1)), "D": np.hstack([0.3 * rng.normal(size=(2, 2)),
             np.zeros((2, 1))]), "measurements": ["y1", "y2"], "references": ["r"],
             "commands": ["u1", "u2"], "state_names": ["xc"]}  # fmt: skip
-    return plant, ctrl
+    k = LinearController.from_dict(ctrl)
+    return LinearSystem(**plant, inputs=k.commands, outputs=k.measurements), k
 
 
 def test_closed_loop_matches_python_control_feedback():
     plant, ctrl = _random_loop(1)
-    g = control.ss(plant["A"], plant["B"], plant["C"], plant["D"])
-    k = control.ss(ctrl["A"], ctrl["B"][:, :2], ctrl["C"], ctrl["D"][:, :2])
+    g = control.ss(plant.A, plant.B, plant.C, plant.D)
+    k = control.ss(ctrl.A, ctrl.B[:, :2], ctrl.C, ctrl.D[:, :2])
     # u = K y is positive feedback of K around G (python-control: sign=+1).
     cl = control.feedback(g, k, sign=1)
     expected = np.sort_complex(np.linalg.eigvals(cl.A))
@@ -114,8 +116,8 @@ def test_loop_responses_match_python_control():
     plant, ctrl = _random_loop(2)
     w = np.logspace(-1, 2, 7)
     res = loop_responses(plant, ctrl, w)
-    g = control.ss(plant["A"], plant["B"], plant["C"], plant["D"])
-    k = control.ss(ctrl["A"], ctrl["B"][:, :2], ctrl["C"], ctrl["D"][:, :2])
+    g = control.ss(plant.A, plant.B, plant.C, plant.D)
+    k = control.ss(ctrl.A, ctrl.B[:, :2], ctrl.C, ctrl.D[:, :2])
     # Output T of the loop L = -G K: T = feedback(-G K, I) (independent realisation)
     t = control.feedback(-g * k, np.eye(2))
     resp = np.moveaxis(t.frequency_response(w).complex, -1, 0)

@@ -15,9 +15,11 @@ only place that negates.
 
 Why not ``control.StateSpace``: python-control's named systems carry the same names and are
 available from :meth:`LinearSystem.ss`, but they are mutable (they cannot live in frozen result
-records), and ``control.interconnect`` / ``control.feedback`` cost milliseconds per loop where the
-schedule check closes thousands; the closed-loop algebra here is a few small matrix products
-(``benchmarks/bench_lti.py`` measures both and checks they agree).
+records); ``control.interconnect`` closes a named loop but costs 1–3 ms per loop and refuses
+algebraic loops (feedthrough on both sides), and ``control.feedback`` is fast but connects
+whole systems, with no references or undriven inputs (gusts) by name. The schedule check closes
+thousands of loops; :func:`close_loop` is a few small matrix products (``benchmarks/bench_lti.py``
+measures all three and checks they agree: about 10× faster than ``interconnect``).
 """
 
 from __future__ import annotations

@@ -2,9 +2,9 @@
 
 G(s) = Σ_i R_i/(s - λ_i) + D with residues R_i = c̃_i b̃_iᵀ (c̃ = CV, b̃ = V^-1 B). Keeping a set
 of modes and replacing the others by their dc value gives D_r = D - Σ_neglected R_i/λ_i, so
-G_r(0) = G(0) (docs/architecture.md, "Sources of m(ω)"). Complex pairs are kept in real arithmetic
-through
-the block change of basis [Re v, Im v], in which the pair's block is [[σ, ω], [-ω, σ]].
+G_r(0) = G(0) (docs/architecture.md, "Sources of m(ω)"). Complex pairs are kept in real
+arithmetic through the block change of basis [Re v, Im v], in which the pair's block is
+[[σ, ω], [-ω, σ]].
 The multiplicative error of using G_r as the design model is M = (G - G_r) G_r^-1.
 """
 
@@ -19,6 +19,7 @@ import numpy as np
 from flightval.analysis.sigma import as_state_space_data
 from flightval.analysis.uncertainty import multiplicative_from_models
 from flightval.errors import InputError
+from flightval.lti import LinearSystem
 from flightval.serialize import to_jsonable as to_plain
 
 __all__ = ["ReducedModel", "modal_form", "modal_reduction"]
@@ -93,15 +94,16 @@ class ReducedModel:
 
     Attributes
     ----------
-    system : control.StateSpace
-        Reduced model G_r (real, block-diagonal A).
+    system : LinearSystem
+        Reduced model G_r (real, block-diagonal A; the full system's input and output names,
+        states ``mode0, mode1, ...`` in the order of the kept blocks).
     kept_eigenvalues, neglected_eigenvalues : ndarray complex
         One entry per real eigenvalue or complex pair (positive imaginary part).
     D : ndarray
         D_r = D - Σ_neglected R_i/λ_i (dc gain kept).
     """
 
-    system: Any
+    system: LinearSystem
     kept_eigenvalues: np.ndarray
     neglected_eigenvalues: np.ndarray
     D: np.ndarray
@@ -147,8 +149,6 @@ def modal_reduction(
         A listed eigenvalue is not an eigenvalue of A, a neglected mode is at the origin (its
         dc gain is infinite), or A is defective.
     """
-    import control
-
     ss = as_state_space_data(sys)
     eigs, am, bm, cm, blocks = modal_form(ss)
     if callable(keep):
@@ -177,10 +177,13 @@ def modal_reduction(
         # Σ_neglected -R_i/λ_i = -C_n A_n^-1 B_n
         d = d - cm[:, idx_drop] @ np.linalg.solve(an, bm[idx_drop, :])
     ik = np.asarray(idx_keep, dtype=int)
-    red = control.ss(
+    red = LinearSystem(
         am[np.ix_(ik, ik)] if ik.size else np.zeros((0, 0)),
         bm[ik, :] if ik.size else np.zeros((0, ss.ninputs)),
         cm[:, ik] if ik.size else np.zeros((ss.noutputs, 0)),
         d,
+        tuple(f"mode{i}" for i in range(ik.size)),
+        ss.inputs,
+        ss.outputs,
     )
     return ReducedModel(red, eigs[kept], eigs[~kept], d)

@@ -1,6 +1,8 @@
-"""Design plants built by name from a ``Linearization``, and the Dryden vertical-gust filter.
+"""Design plants built from plain matrices or by name from a ``Linearization``, and the Dryden
+vertical-gust filter.
 
-:func:`from_linearization` picks states, inputs and outputs; :func:`plant_template` and
+:func:`from_matrices` wraps plain matrices (no sensor-side block yet); :func:`from_linearization`
+picks states, inputs and outputs; :func:`plant_template` and
 :func:`physical_plant` rebuild the physical block of a design at another linearisation (schedule
 neighbours, JSBSim) by the same names.
 """
@@ -8,15 +10,81 @@ neighbours, JSBSim) by the same names.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flightval.conventions import UNITS
-from flightval.design.plant import ACTUATOR_SUFFIX, DesignPlant, _names_index, from_matrices
 from flightval.errors import InputError
 from flightval.lti import LinearSystem
 
-__all__ = ["dryden_vertical_filter", "from_linearization", "physical_plant", "plant_template"]
+if TYPE_CHECKING:
+    from flightval.design.plant import DesignPlant
+
+__all__ = [
+    "ACTUATOR_SUFFIX",
+    "dryden_vertical_filter",
+    "from_linearization",
+    "from_matrices",
+    "physical_plant",
+    "plant_template",
+]
+
+
+#: Name suffix of an actuator state appended by ``with_actuators``.
+ACTUATOR_SUFFIX = "_actuator"
+
+
+def _names_index(all_names, wanted, what: str) -> list[int]:
+    all_names = list(all_names)
+    out = []
+    for n in wanted:
+        if n not in all_names:
+            raise InputError(f"{what} {n!r}: not in the model; allowed: {', '.join(all_names)}")
+        out.append(all_names.index(n))
+    return out
+
+
+def from_matrices(
+    A, B, C, D=None, G=None, *, states=None, inputs=None, outputs=None, noise=None, units=None
+) -> DesignPlant:
+    """A design plant from plain matrices (no sensor-side block yet)."""
+    from flightval.design.plant import DesignPlant  # plant imports this module
+
+    a = np.atleast_2d(np.asarray(A, float))
+    n = a.shape[0]
+    b = np.asarray(B, float).reshape(n, -1)
+    c = np.asarray(C, float).reshape(-1, n)
+    m, p = b.shape[1], c.shape[0]
+    d = np.zeros((p, m)) if D is None else np.asarray(D, float).reshape(p, m)
+    g = np.zeros((n, 0)) if G is None else np.asarray(G, float).reshape(n, -1)
+    states = tuple(states or (f"x{i + 1}" for i in range(n)))
+    inputs = tuple(inputs or (f"u{i + 1}" for i in range(m)))
+    outputs = tuple(outputs or (f"y{i + 1}" for i in range(p)))
+    noise = tuple(noise or (f"w{i + 1}" for i in range(g.shape[1])))
+    return DesignPlant(
+        Ap=a,
+        Bp=b,
+        Cp=c,
+        Dp=d,
+        Gp=g,
+        Dgp=np.zeros((p, g.shape[1])),
+        phys_states=states,
+        commands=inputs,
+        raw_outputs=outputs,
+        noise=noise,
+        Af=np.zeros((0, 0)),
+        Bf=np.zeros((0, p)),
+        Cf=np.zeros((p, 0)),
+        Df=np.eye(p),
+        filter_states=(),
+        references=(),
+        outputs=outputs,
+        P=np.eye(m),
+        inputs=inputs,
+        units=dict(units or {}),
+        scales={o: 1.0 for o in outputs},
+    )
 
 
 def dryden_vertical_filter(sigma_fps: float, scale_ft: float, vt_fps: float):

@@ -25,6 +25,18 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from flightval.conventions import RAD2DEG, UNITS
+
+# Builders (from plain matrices, and by name from a Linearization) live in ``physical``, which
+# does not import this module at import time; re-exported here (their old home).
+from flightval.design.physical import (
+    ACTUATOR_SUFFIX,
+    _names_index,
+    dryden_vertical_filter,
+    from_linearization,
+    from_matrices,
+    physical_plant,
+    plant_template,
+)
 from flightval.errors import InputError
 from flightval.lti import LinearSystem, reference_name
 
@@ -39,20 +51,6 @@ __all__ = [
 ]
 
 _DEG_UNITS = {"rad": "deg", "rad/s": "deg/s"}
-
-
-#: Name suffix of an actuator state appended by ``with_actuators``.
-ACTUATOR_SUFFIX = "_actuator"
-
-
-def _names_index(all_names, wanted, what: str) -> list[int]:
-    all_names = list(all_names)
-    out = []
-    for n in wanted:
-        if n not in all_names:
-            raise InputError(f"{what} {n!r}: not in the model; allowed: {', '.join(all_names)}")
-        out.append(all_names.index(n))
-    return out
 
 
 @dataclass(frozen=True)
@@ -423,52 +421,3 @@ class DesignPlant:
             "G": self.G.tolist(),
             "P": self.P.tolist(),
         }
-
-
-def from_matrices(
-    A, B, C, D=None, G=None, *, states=None, inputs=None, outputs=None, noise=None, units=None
-) -> DesignPlant:
-    """A design plant from plain matrices (no sensor-side block yet)."""
-    a = np.atleast_2d(np.asarray(A, float))
-    n = a.shape[0]
-    b = np.asarray(B, float).reshape(n, -1)
-    c = np.asarray(C, float).reshape(-1, n)
-    m, p = b.shape[1], c.shape[0]
-    d = np.zeros((p, m)) if D is None else np.asarray(D, float).reshape(p, m)
-    g = np.zeros((n, 0)) if G is None else np.asarray(G, float).reshape(n, -1)
-    states = tuple(states or (f"x{i + 1}" for i in range(n)))
-    inputs = tuple(inputs or (f"u{i + 1}" for i in range(m)))
-    outputs = tuple(outputs or (f"y{i + 1}" for i in range(p)))
-    noise = tuple(noise or (f"w{i + 1}" for i in range(g.shape[1])))
-    return DesignPlant(
-        Ap=a,
-        Bp=b,
-        Cp=c,
-        Dp=d,
-        Gp=g,
-        Dgp=np.zeros((p, g.shape[1])),
-        phys_states=states,
-        commands=inputs,
-        raw_outputs=outputs,
-        noise=noise,
-        Af=np.zeros((0, 0)),
-        Bf=np.zeros((0, p)),
-        Cf=np.zeros((p, 0)),
-        Df=np.eye(p),
-        filter_states=(),
-        references=(),
-        outputs=outputs,
-        P=np.eye(m),
-        inputs=inputs,
-        units=dict(units or {}),
-        scales={o: 1.0 for o in outputs},
-    )
-
-
-# Builders by name from a Linearization live in ``physical``; re-exported here (their old home).
-from flightval.design.physical import (  # noqa: E402
-    dryden_vertical_filter,
-    from_linearization,
-    physical_plant,
-    plant_template,
-)

@@ -40,6 +40,7 @@ __all__ = [
     "ScenarioInfo",
     "ScheduleConfig",
     "SimulationConfig",
+    "to_plain",
 ]
 
 _T = TypeVar("_T")
@@ -96,21 +97,13 @@ class ScenarioConfig:
         ``flightval.serialize.to_jsonable`` (which would turn a non-finite recipe parameter
         into ``None``): the result equals the validated data exactly.
         """
-        plain = _plain(self)
+        plain = to_plain(self)
         assert isinstance(plain, dict)
         return plain
 
     def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
         # Pickled (and deep-copied) as its plain data: mapping proxies do not pickle.
         return (ScenarioConfig.from_validated, (self.to_dict(),))
-
-    def __getitem__(self, table: str) -> Any:
-        """One top-level table as validated plain data (``scenario.config["design"]``), for
-        code that still reads the scenario as nested dicts; prefer ``Scenario[table]`` or
-        the typed attributes."""
-        if table not in _field_names(type(self)):
-            raise KeyError(table)
-        return _plain(getattr(self, table))
 
 
 def _field_names(cls: type) -> tuple[str, ...]:
@@ -153,12 +146,14 @@ def _freeze(value: Any) -> Any:
     return value
 
 
-def _plain(value: Any) -> Any:
-    """Dataclasses and mappings as dicts, tuples as lists, other values unchanged."""
+def to_plain(value: Any) -> Any:
+    """Typed configuration back as plain data: dataclasses and mappings as dicts, tuples as
+    lists, other values unchanged (e.g. a read-only ``DesignConfig.params`` as the dict it was
+    validated as; plain data pickles, mapping proxies do not)."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {f.name: to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: to_plain(v) for k, v in value.items()}
     if isinstance(value, (tuple, list)):
-        return [_plain(v) for v in value]
+        return [to_plain(v) for v in value]
     return value

@@ -1,4 +1,4 @@
-"""Robustness checks between schedule points, in plain data (runs in worker processes).
+"""Robustness checks between schedule points on named systems (runs in worker processes).
 
 For a design point i and a neighbour j (docs/architecture.md, "Sources of m(ω)": plant parameter
 variation; the multiplicative test of Doyle & Stein, IEEE TAC 26(1), 1981; the additive form is
@@ -41,19 +41,23 @@ from flightval.schedule.nodes import (
 __all__ = ["bound_check", "check_pair", "exact_check", "loop_responses", "model_form_point"]
 
 
-def _loop(
-    plant: LinearSystem | dict, ctrl: LinearController | dict
-) -> tuple[LinearSystem, LinearController]:
-    """(plant, controller) as named systems; a plant given as a dict of A..D is named by the
-    controller's commands (inputs) and measurements (outputs), in order."""
-    k = LinearController.from_dict(ctrl) if isinstance(ctrl, dict) else ctrl
-    if isinstance(plant, dict):
-        a, b, c, d = (np.asarray(plant[m], float) for m in "ABCD")
-        plant = LinearSystem(a, b, c, d, inputs=k.commands, outputs=k.measurements)
-    return plant, k
+def _loop(plant: LinearSystem, ctrl: LinearController) -> tuple[LinearSystem, LinearController]:
+    """(plant, controller), checked to be the named systems the checks close.
+
+    Raises
+    ------
+    TypeError
+        When either is not a named system (plain A..D data is no longer accepted).
+    """
+    if not isinstance(plant, LinearSystem) or not isinstance(ctrl, LinearController):
+        raise TypeError(
+            "schedule check: need a LinearSystem plant and a LinearController; got "
+            f"{type(plant).__name__}, {type(ctrl).__name__}"
+        )
+    return plant, ctrl
 
 
-def loop_responses(plant: LinearSystem | dict, ctrl: dict, omega_rps: np.ndarray) -> dict:
+def loop_responses(plant: LinearSystem, ctrl: LinearController, omega_rps: np.ndarray) -> dict:
     """Loop at the plant output (``analysis.loops.loop_quantities``) and σ_max(K S_o).
 
     Returns
@@ -86,7 +90,7 @@ def _verdict_data(v) -> dict:
 
 
 def bound_check(
-    plant_i: LinearSystem | dict, ctrl_i: dict, plant_j: LinearSystem | dict, omega_rps: np.ndarray
+    plant_i: LinearSystem, ctrl_i: LinearController, plant_j: LinearSystem, omega_rps: np.ndarray
 ) -> dict:
     """Parameter-variation bound of controller i for the plant change i → j (module doc)."""
     from flightval.analysis.bounds import robust_stability_check
@@ -134,7 +138,7 @@ def bound_check(
     return out
 
 
-def exact_check(plant: LinearSystem | dict, ctrl: dict) -> dict:
+def exact_check(plant: LinearSystem, ctrl: LinearController) -> dict:
     """Controller closed around a plant: eigenvalues, stability, disk margin at the plant input.
 
     The disk margin is ``flightval.analysis.margins.disk_margin`` (exact H∞ peak of the

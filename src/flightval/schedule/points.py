@@ -1,9 +1,10 @@
-"""Design work at envelope points, in plain data so that it crosses process boundaries.
+"""Design work at envelope points, in picklable data so that it crosses process boundaries.
 
 :func:`design_batch` returns one :class:`NodeResult` per point: a frozen dataclass of floats,
-strings, dicts, lists and numpy arrays (no ``control.StateSpace``, no CasADi expressions:
-neither pickles), so it travels back from a worker process. The model backends come from the
-per-process cache of :mod:`flightval.schedule.nodes`.
+strings, dicts, numpy arrays and frozen linear systems (``LinearController``, ``LinearSystem``;
+no ``control.StateSpace``, no CasADi expressions: neither pickles), so it travels back from a
+worker process. The model backends come from the per-process cache of
+:mod:`flightval.schedule.nodes`.
 
 The plant a controller is closed around is the *physical block* of the design plant
 (``flightval.design.plant.DesignPlant``): airframe states picked from the linearisation plus the
@@ -21,7 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from flightval.design.controller import LinearController
 from flightval.design.plant import physical_plant, plant_template
+from flightval.lti import LinearSystem
 from flightval.schedule.check import exact_check
 from flightval.schedule.nodes import (
     MODEL_ERRORS,
@@ -79,7 +82,7 @@ class NodeResult:
     qbar_psf, mach : dynamic pressure [lbf/ft^2] and Mach number [-] at the trim (NaN when not
         trimmed)
     gains : scheduled gains by name (empty before the design)
-    controller : the controller as plain data ('A', 'B', 'C', 'D', names), or None
+    controller : the design's controller (a frozen ``LinearController``: pickles), or None
     template : the design plant's template (``flightval.design.plant.plant_template``), or None
     plant : the physical plant at the node (``flightval.design.plant.physical_plant``: actuator
         commands [deg] to raw measured outputs), or None
@@ -94,9 +97,9 @@ class NodeResult:
     qbar_psf: float = math.nan
     mach: float = math.nan
     gains: dict[str, float] = field(default_factory=dict)
-    controller: dict | None = None
+    controller: LinearController | None = None
     template: dict | None = None
-    plant: Any = None
+    plant: LinearSystem | None = None
     nominal: dict | None = None
 
     @property
@@ -194,17 +197,6 @@ def design_point(
         return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg), trim
     template = plant_template(plant_obj)
     plant = physical_plant(lin, template)
-    ctrl_data = {
-        "A": np.atleast_2d(np.asarray(ctrl.A, float)),
-        "B": np.asarray(ctrl.B, float),
-        "C": np.asarray(ctrl.C, float),
-        "D": np.asarray(ctrl.D, float),
-        "measurements": list(ctrl.measurements),
-        "references": list(ctrl.references),
-        "commands": list(ctrl.commands),
-        "state_names": list(ctrl.state_names),
-        "name": ctrl.name,
-    }
     if (
         list(ctrl.measurements) != template["raw_outputs"]
         or list(ctrl.commands) != template["commands"]
@@ -216,7 +208,7 @@ def design_point(
         )
         return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg), trim
     gains = scalar_gains(design)
-    nominal = exact_check(plant, ctrl_data)
+    nominal = exact_check(plant, ctrl)
     status, msg = NodeStatus.OK, ""
     if not nominal["stable"]:
         status = NodeStatus.UNSTABLE
@@ -226,7 +218,7 @@ def design_point(
         status=status,
         message=msg,
         gains=gains,
-        controller=ctrl_data,
+        controller=ctrl,
         template=template,
         plant=plant,
         nominal=nominal,

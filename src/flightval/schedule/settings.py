@@ -10,12 +10,16 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flightval.design.recipes import RECIPE_COMMANDS
 from flightval.errors import InputError
+from flightval.scenario.config import to_plain
+
+if TYPE_CHECKING:
+    from flightval.scenario.config import ScenarioConfig
 
 __all__ = [
     "ScheduleSettings",
@@ -118,33 +122,33 @@ def settings_from_scenario(
     InputError
         When the scenario has no ``[[design]]`` entry (naming the file).
     """
-    cfg = scenario.config
-    env, sch, bounds = cfg["envelope"], cfg["schedule"], cfg["bounds"]
-    if not cfg["design"]:
+    cfg: ScenarioConfig = scenario.config
+    env, sch = cfg.envelope, cfg.schedule
+    if not cfg.design:
         raise InputError(
             f"{scenario.path}: key 'design': a schedule needs at least one [[design]] table; "
             "allowed: [[design]] with recipe = 'pitch_rate_cas' | 'lateral_ltr' | ..."
         )
     w = tuple(float(x) for x in (default_omega() if omega_rps is None else omega_rps))
-    xcgs = [float(x) for x in sch.get("xcg") or [cfg["aircraft"]["xcg"]]]
+    xcgs = [float(x) for x in sch.xcg or (cfg.aircraft.xcg,)]
     out: list[ScheduleSettings] = []
-    for d, xcg in ((d, x) for d in cfg["design"] for x in xcgs):
+    for d, xcg in ((d, x) for d in cfg.design for x in xcgs):
         out.append(
             ScheduleSettings(
-                vt_fps=tuple(sorted(set(env["vt_fps"]))),
-                alt_ft=tuple(sorted(set(env["alt_ft"]))),
-                recipe=d["recipe"],
-                params=dict(d.get("params", {})),
+                vt_fps=tuple(sorted(set(env.vt_fps))),
+                alt_ft=tuple(sorted(set(env.alt_ft))),
+                recipe=d.recipe,
+                params=to_plain(d.params),
                 xcg=xcg,
-                name=f"schedule_{d['recipe']}" + (f"_xcg{xcg:g}" if len(xcgs) > 1 else ""),
-                gamma_rad=math.radians(env["gamma_deg"]),
-                aircraft=cfg["aircraft"]["name"],
-                refine=bool(sch["refine"]),
-                min_spacing_vt_fps=float(sch["min_spacing_vt_fps"]),
-                min_spacing_alt_ft=float(sch["min_spacing_alt_ft"]),
-                model_form=bool(bounds["model_form"]) or "jsbsim" in env["models"],
+                name=f"schedule_{d.recipe}" + (f"_xcg{xcg:g}" if len(xcgs) > 1 else ""),
+                gamma_rad=math.radians(env.gamma_deg),
+                aircraft=cfg.aircraft.name,
+                refine=bool(sch.refine),
+                min_spacing_vt_fps=float(sch.min_spacing_vt_fps),
+                min_spacing_alt_ft=float(sch.min_spacing_alt_ft),
+                model_form=bool(cfg.bounds.model_form) or "jsbsim" in env.models,
                 omega_rps=w,
-                nonsquare_rule=sch.get("nonsquare_rule", "exact"),
+                nonsquare_rule=sch.nonsquare_rule,
             )
         )
     return out
@@ -166,11 +170,11 @@ def scheduled_settings(
     """The schedules a scenario asks to check: its ``[[design]]`` entries with
     ``scheduled = true`` that are controllers (an estimator has no loop), one per c.g."""
     settings = settings_from_scenario(scenario, omega_rps)
-    designs = scenario.config["design"]
+    designs = scenario.config.design
     per_design = len(settings) // len(designs)
     return [
         s
         for i, s in enumerate(settings)
-        if designs[i // per_design]["scheduled"]
-        and is_controller_recipe(designs[i // per_design]["recipe"])
+        if designs[i // per_design].scheduled
+        and is_controller_recipe(designs[i // per_design].recipe)
     ]

@@ -7,6 +7,10 @@ The sampled closed loop of the nonlinear run, linearised: plant (a chosen subset
 covariance solves P = F P F^T + Q (discrete Lyapunov) in modal coordinates; modes on the unit
 circle that the gust does not excite (e.g. the family of equilibria of a rate-command
 integrator with fixed throttle) carry no variance and are reported.
+
+Both connections are :func:`flightval.lti.close_loop` on discrete-time systems: the discrete
+controller around the sampled plant (gust channels left as undriven inputs), then the Dryden
+filter, driven by white noise, feeding those gust inputs.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import scipy.linalg
 from flightval.design.controller import LinearController
 from flightval.errors import CheckFailed, InputError
 from flightval.linearize import Linearization
+from flightval.lti import LinearSystem, close_loop
 from flightval.simulate.config import SURFACES, SimConfig, discretize_controller
 from flightval.turbulence import DrydenParameters, dryden_filter
 
@@ -169,37 +174,39 @@ def linear_gust_rms(
             dw[r] = lin.Dw[o, wi]
         return c, dw
 
-    cm, dwm = out_rows(controller.measurements)
+    outs = tuple(dict.fromkeys(controller.measurements + tuple(signals)))
+    c_out, dw_out = out_rows(outs)
+    act_states = tuple(f"{c}_actuator" for c in surf_cmd)
+    # sampled plant + actuators: commands held by the controller, gusts held over each period
+    plant = LinearSystem(
+        phi,
+        np.hstack([gam_u, gam_g]),
+        c_out,
+        np.hstack([np.zeros((len(outs), len(cmd))), dw_out]),
+        tuple(states) + act_states,
+        tuple(cmd) + tuple(gust_channels),
+        outs,
+        T,
+    )
     ad, bd, cd, dd = discretize_controller(controller, T, cfg.discretisation)
-    nmeas = len(controller.measurements)
-    bd_m, dd_m = bd[:, :nmeas], dd[:, :nmeas]
-    nc = ad.shape[0]
+    discrete = LinearSystem(ad, bd, cd, dd, (), controller.inputs, controller.outputs, T)
+    # u = K y_m, the references at zero: the closed loop's inputs are references then gusts
+    loop = close_loop(plant, discrete)
     filt = dryden_filter(params, lin.trim.x[0])
     gad, gqd = filt.discretize(T)
-    cg = filt.C[wi]
     ng = gad.shape[0]
-    # closed loop on s = [plant+act (n), controller (nc), gust filter (ng)]
-    N = n + nc + ng
-    F = np.zeros((N, N))
-    # y_m = cm x + dwm cg xg ; u = cd xc + dd_m y_m
-    u_x = dd_m @ cm
-    u_c = cd
-    u_g = dd_m @ dwm @ cg
-    F[:n, :n] = phi + gam_u @ u_x
-    F[:n, n : n + nc] = gam_u @ u_c
-    F[:n, n + nc :] = gam_u @ u_g + gam_g @ cg
-    F[n : n + nc, :n] = bd_m @ cm
-    F[n : n + nc, n : n + nc] = ad
-    F[n : n + nc, n + nc :] = bd_m @ dwm @ cg
-    F[n + nc :, n + nc :] = gad
-    Q = np.zeros((N, N))
-    Q[n + nc :, n + nc :] = gqd
-    P, marginal = stationary_covariance(F, Q)
+    noise = tuple(f"gust_noise{i}" for i in range(ng))
+    # the Dryden filter in series (it drives the gust inputs and reads no loop signal): driven
+    # by unit white noise with covariance Qd per period
+    shaping = LinearSystem(
+        gad, np.eye(ng), filt.C[wi], np.zeros((len(wi), ng)), (), noise, tuple(gust_channels), T
+    )
+    full = close_loop(loop, shaping).select(inputs=noise)
+    # s = [plant+act (n), controller, gust filter (ng)]: P = F P F^T + B Qd B^T
+    bn = full.B
+    P, marginal = stationary_covariance(full.A, bn @ gqd @ bn.T)
     rms = {}
     for name in signals:
-        c, dw = out_rows([name])
-        row = np.zeros(N)
-        row[:n] = c[0]
-        row[n + nc :] = dw[0] @ cg
+        row = full.C[outs.index(name)]
         rms[name] = float(np.sqrt(max(row @ P @ row, 0.0)))
     return LinearGustRms(rms, tuple(states), tuple(gust_channels), marginal)
