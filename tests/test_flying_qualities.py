@@ -36,6 +36,7 @@ from flightval.requirements.flying_qualities import (
     spiral_level,
     time_to_double_s,
 )
+from flightval.serialize import to_jsonable
 
 # -- analytic closed loops ----------------------------------------------------------------------
 
@@ -339,7 +340,7 @@ def test_loes_recovers_a_low_order_system_with_delay():
     assert fixed.tau_e_s == pytest.approx(0.06, rel=1e-4)
     # a negative gain is fitted as such
     assert fit_pitch_loes(w, -g).gain == pytest.approx(-LOES["gain"], rel=1e-4)
-    json.dumps(fit.to_dict())
+    json.dumps(to_jsonable(fit))
 
 
 def test_loes_of_a_high_order_system_has_the_lags_as_delay():
@@ -462,7 +463,7 @@ def test_assessment_uses_the_loes_short_period(closed_loop):
     modal = assess_flying_qualities(fm, n_alpha_g_per_rad=20.0, required_level=2)
     assert _by_name(modal.verdicts)["fq_short_period_wn_rps"].measured == pytest.approx(3.2)
     assert "fq_equivalent_delay_s" not in _by_name(modal.verdicts) and modal.passed
-    out = json.loads(json.dumps(fq.to_dict()))
+    out = json.loads(json.dumps(to_jsonable(fq)))
     assert out["level"] == 2 and out["loes"]["good_fit"] is True
     assert out["modes"]["short_period"]["found"] is True
     assert [x["name"] for x in out["verdicts"]] == ALL_NAMES

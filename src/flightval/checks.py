@@ -96,6 +96,7 @@ class PointChecks:
         return tuple(v for v in self.verdicts if not v.passed and v.severity == "warn")
 
     def to_dict(self) -> dict:
+        """Kept: ``flightval.pipeline`` calls it (simulate_stage, results); the fields + passed."""
         return {
             "point": self.point,
             "design": self.design,

@@ -27,6 +27,7 @@ import numpy as np
 from flightval.conventions import RAD2DEG
 from flightval.errors import CheckFailed, InputError
 from flightval.linearize import Linearization, Mode
+from flightval.serialize import to_jsonable
 from flightval.trim import FlightCondition, TrimResult
 
 DEFAULT_INPUTS: tuple[str, ...] = ("elevator", "aileron")
@@ -52,13 +53,11 @@ class TrimRow:
     casadi: float
     jsbsim: float
 
+    __json_extra__ = ("difference",)
+
     @property
     def difference(self) -> float:
         return self.jsbsim - self.casadi
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "unit": self.unit, "casadi": self.casadi,
-                "jsbsim": self.jsbsim, "difference": self.difference}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -72,6 +71,8 @@ class ModeRow:
     casadi: Mode | None
     jsbsim: Mode | None
 
+    __json_extra__ = ("d_wn", "d_zeta")
+
     @property
     def d_wn(self) -> float | None:
         if self.casadi is None or self.jsbsim is None:
@@ -83,15 +84,6 @@ class ModeRow:
         if self.casadi is None or self.jsbsim is None:
             return None
         return self.jsbsim.zeta - self.casadi.zeta
-
-    def to_dict(self) -> dict:
-        return {
-            "name": self.name,
-            "casadi": None if self.casadi is None else self.casadi.to_dict(),
-            "jsbsim": None if self.jsbsim is None else self.jsbsim.to_dict(),
-            "d_wn": self.d_wn,
-            "d_zeta": self.d_zeta,
-        }
 
 
 @dataclass(frozen=True)
@@ -145,11 +137,12 @@ class ModelComparison:
         raise KeyError(name)
 
     def to_dict(self) -> dict:
+        """Not the fields: the frequency-domain part nests under ``model_form``, trims by model."""
         return {
             "condition": self.condition.to_dict(),
             "trims": {"casadi": self.casadi_trim.to_dict(), "jsbsim": self.jsbsim_trim.to_dict()},
-            "trim_comparison": [r.to_dict() for r in self.trim_rows],
-            "modes": [r.to_dict() for r in self.modes],
+            "trim_comparison": [to_jsonable(r) for r in self.trim_rows],
+            "modes": [to_jsonable(r) for r in self.modes],
             "model_form": {
                 "definition": "sigma_max((G_jsbsim - G_casadi) G_casadi^-1), output multiplicative",
                 "inputs": list(self.inputs),
@@ -279,13 +272,12 @@ class GridEntry:
     comparison: ModelComparison | None
     message: str = ""
 
-    def to_dict(self) -> dict:
-        return {
-            "condition": self.condition.to_dict(),
-            "ok": self.comparison is not None,
-            "message": self.message,
-            "comparison": None if self.comparison is None else self.comparison.to_dict(),
-        }
+    __json_extra__ = ("ok",)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the point was compared (both models trimmed and linearised)."""
+        return self.comparison is not None
 
 
 def compare_grid(

@@ -54,6 +54,7 @@ class Mode:
     zeta: float
 
     def to_dict(self) -> dict:
+        """Kept: ``flightval.pipeline.results`` calls it; shape: the fields, non-finite -> None."""
         return {
             "name": self.name,
             **{k: finite_or_none(getattr(self, k)) for k in ("real", "imag", "wn", "zeta")},

@@ -78,6 +78,7 @@ class FlightCondition:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """Kept: ``flightval.pipeline.results`` calls it; the fields + ``kind``, no throttle."""
         return {
             "kind": self.kind,
             "vt_fps": self.vt_fps,

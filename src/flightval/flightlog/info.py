@@ -29,14 +29,6 @@ class TopicInfo:
     message_count: int
     fields: tuple[str, ...]
 
-    def to_dict(self) -> dict:
-        return {
-            "topic": self.topic,
-            "schema": self.schema,
-            "message_count": self.message_count,
-            "fields": list(self.fields),
-        }
-
 
 @dataclass(frozen=True)
 class LogInfo:
@@ -58,27 +50,13 @@ class LogInfo:
     chunk_count: int
     chunks_have_message_indexes: bool
 
+    __json_extra__ = ("duration_s",)
+
     @property
     def duration_s(self) -> float | None:
         if self.start_time_s is None or self.end_time_s is None:
             return None
         return self.end_time_s - self.start_time_s
-
-    def to_dict(self) -> dict:
-        return {
-            "path": self.path,
-            "complete": self.complete,
-            "message_count": self.message_count,
-            "start_time_s": self.start_time_s,
-            "end_time_s": self.end_time_s,
-            "duration_s": self.duration_s,
-            "dt_s": self.dt_s,
-            "topics": [t.to_dict() for t in self.topics],
-            "metadata": {k: list(v) for k, v in self.metadata.items()},
-            "attachments": list(self.attachments),
-            "chunk_count": self.chunk_count,
-            "chunks_have_message_indexes": self.chunks_have_message_indexes,
-        }
 
 
 def _schema_fields(schema) -> tuple[str, ...]:

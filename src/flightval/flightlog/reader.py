@@ -3,6 +3,7 @@ message, :class:`LogSample`), :func:`find_logs` and :func:`iter_logs` (files and
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import struct
@@ -23,6 +24,7 @@ from flightval.flightlog.schema import (
     TOPIC_POSE,
     _check_magic,
 )
+from flightval.serialize import json_field
 
 
 @dataclass(frozen=True)
@@ -33,9 +35,6 @@ class LogEvent:
     step: int
     level: str
     text: str
-
-    def to_dict(self) -> dict:
-        return {"t_s": self.t_s, "step": self.step, "level": self.level, "text": self.text}
 
 
 @dataclass(frozen=True)
@@ -58,7 +57,8 @@ class LogData:
     dt_s: float | None
     topics: dict[str, dict[str, np.ndarray]]
     time_s: dict[str, np.ndarray]
-    steps: dict[str, np.ndarray]
+    # not in the JSON form (a plain field, no default, with ``json_field``'s metadata)
+    steps: dict[str, np.ndarray] = dataclasses.field(metadata=json_field(skip=True).metadata)
     metadata: dict[str, dict[str, str]]
     events: tuple[LogEvent, ...]
     attachments: tuple[str, ...] = ()
@@ -91,17 +91,6 @@ class LogData:
         if "model" in run or "seed" in run:
             return f"{run.get('model', '?')} seed {run.get('seed', '?')}"
         return Path(self.path).stem
-
-    def to_dict(self) -> dict:
-        return {
-            "path": self.path,
-            "dt_s": self.dt_s,
-            "topics": {t: {f: v.tolist() for f, v in fs.items()} for t, fs in self.topics.items()},
-            "time_s": {t: v.tolist() for t, v in self.time_s.items()},
-            "metadata": self.metadata,
-            "events": [e.to_dict() for e in self.events],
-            "attachments": list(self.attachments),
-        }
 
 
 @dataclass(frozen=True)

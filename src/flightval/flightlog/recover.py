@@ -41,21 +41,6 @@ class RecoverReport:
     last_time_s: float | None
     stopped: str
 
-    def to_dict(self) -> dict:
-        return {
-            "source": self.source,
-            "output": self.output,
-            "source_complete": self.source_complete,
-            "chunks": self.chunks,
-            "messages": self.messages,
-            "schemas": self.schemas,
-            "channels": self.channels,
-            "metadata": self.metadata,
-            "attachments": self.attachments,
-            "last_time_s": self.last_time_s,
-            "stopped": self.stopped,
-        }
-
 
 @contextlib.contextmanager
 def _replacing(dst: Path) -> Iterator[BinaryIO]:

@@ -5,7 +5,7 @@ Part of :mod:`flightval.replay` (which re-exports every name).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -22,9 +22,6 @@ class SignalDifference:
     max_abs_difference: float
     rms_difference: float
 
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 @dataclass(frozen=True)
 class Comparison:
@@ -35,10 +32,11 @@ class Comparison:
     differences: tuple[SignalDifference, ...]
 
     def to_dict(self) -> dict:
+        """Kept for ``flightval.pipeline.differences`` (calls it); the shape is the fields."""
         return {
             "base": self.base,
             "other": self.other,
-            "differences": [d.to_dict() for d in self.differences],
+            "differences": [asdict(d) for d in self.differences],
         }
 
 

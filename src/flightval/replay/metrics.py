@@ -81,9 +81,6 @@ class StepMetrics:
     steady_state_error: float | None
     rms_tracking_error: float
 
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 @dataclass(frozen=True)
 class SignalStats:
@@ -97,9 +94,6 @@ class SignalStats:
     maximum: float
     minimum: float
 
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 @dataclass(frozen=True)
 class SaturationStat:
@@ -110,9 +104,6 @@ class SaturationStat:
     source_topic: str
     time_s: float
     fraction: float
-
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
 
 
 def _crossing(t: np.ndarray, s: np.ndarray, level: float) -> float | None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +36,7 @@ from flightval.replay.metrics import (
     tracking_metrics,
 )
 from flightval.replay.plots import plot_history, plot_overlay
+from flightval.serialize import json_field
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,7 @@ class ReplayResult:
     event_count: int
 
     def to_dict(self) -> dict:
+        """Kept for ``flightval.pipeline.simulate_stage`` (calls it); the shape is the fields."""
         return {
             "path": self.path,
             "label": self.label,
@@ -63,11 +65,11 @@ class ReplayResult:
             "dt_s": self.dt_s,
             "duration_s": self.duration_s,
             "n_samples": self.n_samples,
-            "tracking": [m.to_dict() for m in self.tracking],
-            "signals": [s.to_dict() for s in self.signals],
-            "saturation": [s.to_dict() for s in self.saturation],
+            "tracking": [asdict(m) for m in self.tracking],
+            "signals": [asdict(s) for s in self.signals],
+            "saturation": [asdict(s) for s in self.saturation],
             "gust_rms": self.gust_rms,
-            "departures": [e.to_dict() for e in self.departures],
+            "departures": [asdict(e) for e in self.departures],
             "event_count": self.event_count,
         }
 
@@ -111,9 +113,6 @@ class BadLog:
     error: str
     hint: str
 
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 def _bad_log(path: Path, exc: Exception) -> BadLog:
     error = str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
@@ -136,18 +135,11 @@ class ReplaySummary:
     """Replay of a set of logs: one result per log, comparisons with the first, plot files,
     and the logs that could not be read (``bad_logs``)."""
 
-    results: tuple[ReplayResult, ...]
+    # JSON key "logs"; a plain ``field`` (no default) wrapping ``json_field``'s metadata
+    results: tuple[ReplayResult, ...] = field(metadata=json_field(name="logs").metadata)
     comparisons: tuple[Comparison, ...]
     plots: tuple[str, ...]
     bad_logs: tuple[BadLog, ...] = ()
-
-    def to_dict(self) -> dict:
-        return {
-            "logs": [r.to_dict() for r in self.results],
-            "comparisons": [c.to_dict() for c in self.comparisons],
-            "plots": list(self.plots),
-            "bad_logs": [b.to_dict() for b in self.bad_logs],
-        }
 
     def tables(self) -> str:
         """The summary as plain-text tables (tracking per log and channel; gust response)."""

@@ -155,6 +155,7 @@ class PointFlyingQualities:
         return replace(self, verdicts=verdicts)
 
     def to_dict(self) -> dict:
+        """Not the fields: modes and LOES of the augmented loop, the open axes' modes, the level."""
         return to_jsonable(
             {
                 "point": self.point,

@@ -231,6 +231,8 @@ class MultiloopDiskMargin:
         raise InputError(f"disk margin judged={judged!r}; allowed: loop_independent, full_complex")
 
     def to_dict(self) -> dict[str, Any]:
+        """Not the fields: nested per kind (alpha, omega, gain and phase margins of each)."""
+
         def f(x: float) -> float | None:
             return finite_or_none(x)
 

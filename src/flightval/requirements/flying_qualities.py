@@ -78,7 +78,6 @@ from flightval.requirements.fq_modes import (
 )
 from flightval.requirements.fq_verdicts import flying_qualities_verdicts
 from flightval.requirements.verdict import RequirementVerdict
-from flightval.serialize import to_jsonable
 
 __all__ = [
     "DUTCH_ROLL_LIMITS",
@@ -152,6 +151,8 @@ class FlyingQualities:
     modes: FlyingModes | None = None
     loes: PitchLoesFit | None = None
 
+    __json_extra__ = ("level", "passed")
+
     @property
     def level(self) -> int | None:
         """The worst Level reached (None when nothing was judged)."""
@@ -169,18 +170,6 @@ class FlyingQualities:
             if v.name == name:
                 return v
         raise KeyError(f"no verdict {name!r}; verdicts: {', '.join(v.name for v in self.verdicts)}")
-
-    def to_dict(self) -> dict[str, Any]:
-        return to_jsonable({
-            "category": self.category,
-            "required_level": self.required_level,
-            "combat": self.combat,
-            "level": self.level,
-            "passed": self.passed,
-            "modes": self.modes,
-            "loes": self.loes,
-            "verdicts": list(self.verdicts),
-        })  # fmt: skip
 
 
 def assess_flying_qualities(

@@ -6,7 +6,7 @@ Split out of :mod:`flightval.requirements.flying_qualities`, which re-exports ev
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,6 @@ from flightval.requirements.fq_levels import (
     LOES_GOOD_FIT_MAX,
     control_anticipation_parameter,
 )
-from flightval.serialize import to_jsonable
 
 __all__ = [
     "PitchLoesFit",
@@ -136,9 +135,6 @@ class PitchLoesFit:
     def cap_per_g_s2(self, n_alpha_g_per_rad: float) -> float:
         """CAP [1/(g s²)] of the equivalent short period for n/α [g/rad]."""
         return control_anticipation_parameter(self.wn_rps, n_alpha_g_per_rad)
-
-    def to_dict(self) -> dict[str, Any]:
-        return to_jsonable(asdict(self))
 
 
 def _loes_terms(params: np.ndarray, omega: np.ndarray, fixed_a: float | None):

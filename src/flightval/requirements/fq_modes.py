@@ -89,6 +89,8 @@ class FlyingMode:
     note: str = ""
     participation: dict[str, float] = field(default_factory=dict)
 
+    __json_extra__ = ("time_constants_s",)
+
     @property
     def eigenvalue(self) -> complex:
         """The first eigenvalue (nan when not found)."""
@@ -100,22 +102,6 @@ class FlyingMode:
         if self.oscillatory:
             return ()
         return tuple(-1.0 / ev.real if ev.real != 0.0 else math.inf for ev in self.eigenvalues)
-
-    def to_dict(self) -> dict[str, Any]:
-        return to_jsonable({
-            "name": self.name,
-            "found": self.found,
-            "eigenvalues": [complex(ev) for ev in self.eigenvalues],
-            "wn_rps": self.wn_rps,
-            "zeta": self.zeta,
-            "tau_s": self.tau_s,
-            "time_constants_s": list(self.time_constants_s),
-            "t_double_s": self.t_double_s,
-            "oscillatory": self.oscillatory,
-            "how": self.how,
-            "note": self.note,
-            "participation": self.participation,
-        })  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -145,7 +131,8 @@ class FlyingModes:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {m.name.replace(" ", "_"): m.to_dict() for m in self.present()}
+        """Keyed by mode name (``short_period``, ...) plus ``all_modes``: not the fields."""
+        out: dict[str, Any] = {m.name.replace(" ", "_"): to_jsonable(m) for m in self.present()}
         out["all_modes"] = [m.to_dict() for m in self.modes]
         return out
 

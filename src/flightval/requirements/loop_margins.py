@@ -39,7 +39,6 @@ import scipy.optimize
 from flightval.analysis.margins import broken_loop
 from flightval.analysis.sigma import as_state_space_data, evaluate, freqresp
 from flightval.errors import InputError
-from flightval.serialize import finite_or_none
 
 __all__ = [
     "BrokenLoopMargins",
@@ -171,27 +170,6 @@ class BrokenLoopMargins:
         if self.gain_margin_up_db <= self.gain_margin_down_db:
             return self.omega_gain_margin_up_rps
         return self.omega_gain_margin_down_rps
-
-    def to_dict(self) -> dict[str, Any]:
-        def f(x: float) -> float | None:
-            return finite_or_none(x)
-
-        return {
-            "name": self.name,
-            "at": self.at,
-            "channel": self.channel,
-            "closed_loop_stable": self.closed_loop_stable,
-            "gain_margin_up_db": f(self.gain_margin_up_db),
-            "omega_gain_margin_up_rps": f(self.omega_gain_margin_up_rps),
-            "gain_margin_down_db": f(self.gain_margin_down_db),
-            "omega_gain_margin_down_rps": f(self.omega_gain_margin_down_rps),
-            "phase_margin_deg": f(self.phase_margin_deg),
-            "omega_phase_margin_rps": f(self.omega_phase_margin_rps),
-            "phase_crossings_rps": [f(x) for x in self.phase_crossings_rps],
-            "gain_factors": [f(x) for x in self.gain_factors],
-            "gain_crossings_rps": [f(x) for x in self.gain_crossings_rps],
-            "phase_margins_deg": [f(x) for x in self.phase_margins_deg],
-        }
 
 
 def _sign_change_roots(fun: Callable[[float], float], x: np.ndarray, fx: np.ndarray) -> list[float]:

@@ -142,6 +142,7 @@ class MarginRequirements:
         ]
 
     def to_dict(self) -> dict[str, Any]:
+        """Kept: ``flightval.design.lateral_ltr`` calls it; shape: the fields."""
         return {
             "gain_db": self.gain_db,
             "phase_deg": self.phase_deg,

@@ -11,6 +11,7 @@ import scipy.signal
 from flightval.conventions import DEG2RAD, OUTPUT_NAMES, STATE_NAMES
 from flightval.design.controller import LinearController
 from flightval.errors import InputError
+from flightval.serialize import json_field
 from flightval.trim import TrimResult
 
 #: Signals a controller may measure: the 13 states then the 4 model outputs.
@@ -30,13 +31,6 @@ class ActuatorSpec:
     limits_deg: tuple[float, float, float] = (25.0, 21.5, 30.0)
     rate_limits_dps: tuple[float, float, float] = (60.0, 80.0, 120.0)
 
-    def to_dict(self) -> dict:
-        return {
-            "bandwidth_rps": self.bandwidth_rps,
-            "limits_deg": list(self.limits_deg),
-            "rate_limits_dps": list(self.rate_limits_dps),
-        }
-
 
 @dataclass(frozen=True)
 class SensorSpec:
@@ -50,9 +44,6 @@ class SensorSpec:
 
     noise_std: dict[str, float] = field(default_factory=dict)
     delay_samples: int = 0
-
-    def to_dict(self) -> dict:
-        return {"noise_std": dict(self.noise_std), "delay_samples": self.delay_samples}
 
 
 @dataclass(frozen=True)
@@ -82,22 +73,6 @@ class DepartureLimits:
                 self.mach_max,
                 self.vt_min_fps,
             ]
-        )
-
-    def to_dict(self) -> dict:
-        return dict(
-            zip(
-                (
-                    "alpha_min_rad",
-                    "alpha_max_rad",
-                    "beta_max_rad",
-                    "alt_min_ft",
-                    "mach_max",
-                    "vt_min_fps",
-                ),
-                self.vector().tolist(),
-                strict=True,
-            )
         )
 
 
@@ -133,10 +108,12 @@ class SimConfig:
     actuators: ActuatorSpec = field(default_factory=ActuatorSpec)
     sensors: SensorSpec = field(default_factory=SensorSpec)
     limits: DepartureLimits = field(default_factory=DepartureLimits)
-    jit: bool | None = None
-    compiler: str = "gcc"
+    jit: bool | None = json_field(skip=True, default=None)
+    compiler: str = json_field(skip=True, default="gcc")
     jsbsim_substeps: int | None = None
-    max_plant_step_s: float = 0.01
+    max_plant_step_s: float = json_field(skip=True, default=0.01)
+
+    __json_extra__ = ("plant_step_s", "jsbsim_step_s")
 
     def __post_init__(self) -> None:
         if not (self.dt_s > 0 and math.isfinite(self.dt_s)):
@@ -187,20 +164,6 @@ class SimConfig:
     def jsbsim_step_s(self) -> float:
         """JSBSim's integration step [s] (its FDM's dt)."""
         return self.dt_s / self.jsbsim_substep_count
-
-    def to_dict(self) -> dict:
-        return {
-            "duration_s": self.duration_s,
-            "dt_s": self.dt_s,
-            "plant_substeps": self.plant_substeps,
-            "plant_step_s": self.plant_step_s,
-            "discretisation": self.discretisation,
-            "actuators": self.actuators.to_dict(),
-            "sensors": self.sensors.to_dict(),
-            "limits": self.limits.to_dict(),
-            "jsbsim_substeps": self.jsbsim_substeps,
-            "jsbsim_step_s": self.jsbsim_step_s,
-        }
 
 
 def discretize_controller(

@@ -164,6 +164,7 @@ class MonteCarloResult:
         return len(self.records) / self.wall_time_s if self.wall_time_s > 0 else math.inf
 
     def to_dict(self) -> dict:
+        """Kept: ``flightval.pipeline.montecarlo_stage`` calls it; adds counts (``n_cases``...)."""
         return {
             "n_cases": len(self.records),
             "n_ok": self.n_ok,

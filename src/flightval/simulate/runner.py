@@ -20,6 +20,7 @@ from flightval.design.controller import LinearController
 from flightval.errors import InputError
 from flightval.models.protocol import CasadiLoopModel
 from flightval.models.session import ModelSession
+from flightval.serialize import to_jsonable
 from flightval.simulate.casadi_loop import run_casadi_loop
 from flightval.simulate.commands import Command, reference_sequence
 from flightval.simulate.config import SURFACES, ControllerSchedule, SimConfig
@@ -240,7 +241,7 @@ def simulate_casadi(
         info={
             "trim": trim.to_dict(),
             "controller": st.name,
-            "config": cfg.to_dict(),
+            "config": to_jsonable(cfg),
             "xcg": xcg,
             "jit": out["jit"],
             "build_time_s": out["build_time_s"],
@@ -422,7 +423,7 @@ def simulate_jsbsim(
         info={
             "trim": start.to_dict(),
             "controller": st.name,
-            "config": cfg.to_dict(),
+            "config": to_jsonable(cfg),
             "jsbsim_dt_s": h,
             "plant_step_s": h,
             "plant_substeps": cfg.jsbsim_substeps,

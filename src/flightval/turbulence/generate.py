@@ -12,6 +12,7 @@ import scipy.signal
 
 from flightval.conventions import WIND_NAMES, WIND_UNITS
 from flightval.errors import InputError
+from flightval.serialize import to_jsonable
 from flightval.turbulence.filters import DrydenFilter
 
 
@@ -68,6 +69,7 @@ class GustHistory:
         return GustHistory(np.arange(n) * dt_s, np.zeros((n, 6)), dt_s, {"kind": "none"})
 
     def to_dict(self) -> dict:
+        """Not the fields: a summary (n, units, rms) without the time series."""
         return {
             "n": self.n,
             "dt_s": self.dt_s,
@@ -126,7 +128,7 @@ def generate_gusts(
     values = xs @ filt.C.T
     info = {
         "kind": "dryden",
-        "params": filt.params.to_dict(),
+        "params": to_jsonable(filt.params),
         "vt_fps": filt.vt_fps,
         "seed_entropy": str(ss.entropy),
         "seed_spawn_key": list(ss.spawn_key),

@@ -102,19 +102,12 @@ class DrydenParameters:
     alt_ft: float = float("nan")
     source: str = "user"
 
-    def to_dict(self) -> dict:
-        return {
-            "convention": "MIL-F-8785C scale lengths",
-            "sigma_u_fps": self.sigma_u_fps,
-            "sigma_v_fps": self.sigma_v_fps,
-            "sigma_w_fps": self.sigma_w_fps,
-            "L_u_ft": self.L_u_ft,
-            "L_v_ft": self.L_v_ft,
-            "L_w_ft": self.L_w_ft,
-            "wingspan_ft": self.wingspan_ft,
-            "alt_ft": None if math.isnan(self.alt_ft) else self.alt_ft,
-            "source": self.source,
-        }
+    __json_extra__ = ("convention",)
+
+    @property
+    def convention(self) -> str:
+        """The scale-length convention of ``L_u_ft``, ``L_v_ft``, ``L_w_ft``."""
+        return "MIL-F-8785C scale lengths"
 
 
 def _triple(value, what: str) -> tuple[float, float, float]:
