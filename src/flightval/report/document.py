@@ -1,4 +1,4 @@
-"""Self-contained run reports (HTML with embedded PNG figures, or Markdown beside them).
+"""Self-contained reports (HTML with embedded PNG figures, or Markdown beside them).
 
 A report is a title and a list of sections; a section has paragraphs, tables and figures.
 The HTML form embeds every figure (base64), so the one file can be mailed or archived.
@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+__all__ = ["Report", "ReportSection", "ReportTable", "format_table", "text_table"]
 
 
 @dataclass(frozen=True)

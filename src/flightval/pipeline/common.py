@@ -1,0 +1,109 @@
+"""Small helpers several stages share: requirement settings, point labels, the designs
+flown together, the scenario's commands and gust parameters."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from flightval.design.controller import LinearController, combine_controllers
+from flightval.requirements.policy import RequirementSettings
+from flightval.scenario import Scenario
+
+__all__ = [
+    "DEG",
+    "command_clash",
+    "flown_designs",
+    "gust_parameters",
+    "point_label",
+    "requirement_settings",
+    "scenario_commands",
+    "sim_controller",
+]
+
+DEG = math.pi / 180.0
+
+
+def requirement_settings(sc: Scenario) -> RequirementSettings:
+    """The scenario's ``[requirements]`` as typed settings."""
+    return RequirementSettings.from_tables(sc["requirements"], sc["bounds"])
+
+
+def point_label(vt_fps: float, alt_ft: float) -> str:
+    """The label of an envelope point at airspeed ``vt_fps`` [ft/s] and altitude ``alt_ft``
+    [ft], e.g. 'vt502_h10000'."""
+    return f"vt{vt_fps:g}_h{alt_ft:g}"
+
+
+def scenario_commands(sc: Scenario) -> list:
+    """The ``[[simulation.command]]`` entries as commands (``flightval.simulate.commands``);
+    'none' and zero-amplitude entries are left out."""
+    from flightval.simulate import commands as cmd
+
+    out: list[cmd.Command] = []
+    for c in sc["simulation"]["command"]:
+        kind, sig, amp = c["kind"], c["channel"], c["amplitude"]
+        if kind == "none" or amp == 0.0:
+            continue
+        if kind == "step":
+            out.append(cmd.Step(sig, amp, c["start_s"]))
+        elif kind == "doublet":
+            out.append(cmd.Doublet(sig, amp, c["start_s"], c["width_s"]))
+        elif kind == "ramp":
+            out.append(cmd.Ramp(sig, amp / c["width_s"], c["start_s"], c["start_s"] + c["width_s"]))
+        elif kind == "bank_to_bank":
+            out.append(cmd.BankToBank(sig, amp, c["start_s"], c["width_s"]))
+    return out
+
+
+def command_clash(sc: Scenario, indices) -> tuple[int, int, str] | None:
+    """The first two designs among ``indices`` that command the same surface, or None."""
+    from flightval.design.recipes import RECIPE_COMMANDS
+
+    owner: dict[str, int] = {}
+    for di in indices:
+        for surface in RECIPE_COMMANDS[sc["design"][di]["recipe"]]:
+            if surface in owner:
+                return owner[surface], di, surface
+            owner[surface] = di
+    return None
+
+
+def flown_designs(sc: Scenario) -> list[int]:
+    """Indices of the [[design]] entries whose controllers fly together in simulations."""
+    chosen = sc["simulation"]["designs"] or range(len(sc["design"]))
+    return [di for di in chosen if sc["design"][di]["recipe"] != "aoa_estimator"]
+
+
+def sim_controller(
+    sc: Scenario,
+    designs: Mapping[tuple[int, int], Any],
+    point_index: int,
+    node_index: int | None = None,
+) -> LinearController:
+    """The controllers flown at a point, side by side.
+
+    With ``node_index``, scheduled designs take the controller of that grid node and the
+    others keep the point's own (the blend of a schedule then only moves the scheduled ones).
+    """
+    ctrls = []
+    for di in flown_designs(sc):
+        scheduled = sc["design"][di]["scheduled"] and node_index is not None
+        node = node_index if scheduled and node_index is not None else point_index
+        ctrls.append(designs[(di, node)].controller)
+    return combine_controllers(ctrls)
+
+
+def gust_parameters(sim: dict, alt_ft: float):
+    """Dryden parameters of a run from the scenario's [simulation] table (None: calm air)."""
+    from flightval.turbulence import dryden_parameters
+
+    if sim["gust"] == "none" and sim["gust_sigma_fps"] == 0:
+        return None
+    return dryden_parameters(
+        max(alt_ft, 0.0),
+        None if sim["gust_sigma_fps"] > 0 else sim["gust"],
+        sigma_fps=sim["gust_sigma_fps"] or None,
+        length_ft=sim["gust_scale_ft"] or None,
+    )

@@ -1,0 +1,46 @@
+"""CasADi vs JSBSim at each point: trim differences and differences of the logged runs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from flightval.pipeline.common import DEG
+from flightval.pipeline.results import PointRun, SimRun
+
+__all__ = ["model_differences"]
+
+
+def model_differences(points: Sequence[PointRun], sims: Sequence[SimRun]) -> list[dict]:
+    """CasADi vs JSBSim at each point: trim differences and, per seed, the differences of the
+    two nonlinear runs' logged responses (JSBSim minus CasADi)."""
+    from flightval.flightlog import read_log
+    from flightval.replay import compare_logs
+
+    out = []
+    for p in points:
+        tc, tj = p.trims.get("casadi"), p.trims.get("jsbsim")
+        if tc is None or tj is None or not (tc.converged and tj.converged):
+            continue
+        entry: dict[str, Any] = {
+            "point": p.label,
+            "trim": {
+                "alpha_deg": (tj.x[1] - tc.x[1]) / DEG,
+                "theta_deg": (tj.x[4] - tc.x[4]) / DEG,
+                "elevator_deg": tj.u[1] - tc.u[1],
+                "throttle": tj.u[0] - tc.u[0],
+            },
+            "runs": [],
+        }
+        by_seed: dict[int, dict[str, SimRun]] = {}
+        for s in sims:
+            if s.point == p.label:
+                by_seed.setdefault(s.seed, {})[s.model] = s
+        for seed, pair in sorted(by_seed.items()):
+            if {"casadi", "jsbsim"} <= set(pair):
+                cmp = compare_logs(
+                    read_log(pair["casadi"].log_path), read_log(pair["jsbsim"].log_path)
+                )
+                entry["runs"].append({"seed": seed, **cmp.to_dict()})
+        out.append(entry)
+    return out

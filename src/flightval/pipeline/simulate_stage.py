@@ -1,0 +1,344 @@
+"""Stage 5: closed-loop nonlinear simulations on each model, seed and chosen point.
+
+Each run is logged to MCAP with its metadata (``log_metadata``) and replayed for metrics; a
+calm-air run per point and model judges the command response, a gust-only run the gust
+response and the linear prediction of the gust RMS (``flightval.simulate.linear_check``);
+the α/gust estimator, when designed, runs over the signals (``run_estimator_on``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flightval.errors import CheckFailed, InputError
+from flightval.pipeline.aborted import keep_failures
+from flightval.pipeline.common import (
+    DEG,
+    flown_designs,
+    gust_parameters,
+    requirement_settings,
+    scenario_commands,
+    sim_controller,
+)
+from flightval.pipeline.progress import RunProgress
+from flightval.pipeline.results import PointRun, SimRun, SimulateStage
+from flightval.requirements.policy import apply_policy
+from flightval.scenario import Scenario
+from flightval.serialize import to_jsonable
+
+__all__ = ["log_metadata", "run_estimator_on", "simulate"]
+
+
+def _sim_schedule(
+    sc: Scenario,
+    points: Sequence[PointRun],
+    designs: Mapping[tuple[int, int], Any],
+    point_index: int,
+):
+    """The controllers of every grid node as a schedule on (vt, alt), or None.
+
+    Used when the scenario flies scheduled gains, at least one flown design is scheduled and
+    every grid node was designed.
+    """
+    flown = flown_designs(sc)
+    if not sc["simulation"]["scheduled"] or not any(sc["design"][d]["scheduled"] for d in flown):
+        return None
+    from flightval.simulate.config import ControllerSchedule
+
+    vts, alts = sc["envelope"]["vt_fps"], sc["envelope"]["alt_ft"]
+    if len(vts) * len(alts) < 2 or sorted(vts) != list(vts) or sorted(alts) != list(alts):
+        return None
+    if any((di, p.index) not in designs for di in flown for p in points):
+        return None
+    index = {(p.condition.vt_fps, p.condition.alt_ft): p.index for p in points}
+    order = [index[(v, a)] for v in vts for a in alts]
+    return ControllerSchedule(
+        tuple(vts),
+        tuple(alts),
+        tuple(sim_controller(sc, designs, point_index, i) for i in order),
+        tuple(points[i].trims["casadi"] for i in order),
+    )
+
+
+def _estimator(sc: Scenario, designs: Mapping[tuple[int, int], Any], point_index: int):
+    for di, spec in enumerate(sc["design"]):
+        if spec["recipe"] == "aoa_estimator" and (di, point_index) in designs:
+            return designs[(di, point_index)]
+    return None
+
+
+def run_estimator_on(est_design, res, seed: int) -> dict:
+    """Run the α/gust Kalman estimator as sampled software over a nonlinear run's signals.
+
+    Measurements nz [g] and q [rad/s] (deviations from the calm-air trim) get white noise
+    of the estimator's assumed intensities (continuous intensities, so the per-sample standard
+    deviation is sqrt(R / dt)); the elevator input is the actuator command (the estimator
+    models the actuator itself).
+    Returns the RMS and peak of α̂ - α [rad] after the first second.
+    """
+    from flightval.simulate.config import discretize_controller
+
+    ctrl = est_design.controller
+    ad, bd, cd, dd = discretize_controller(ctrl, res.dt_s, "zoh")
+    rng = np.random.default_rng(seed)
+    nz_trim = res.trim_outputs[0] if res.trim_outputs is not None else res.y[0, 0]
+    nz = res.y[:, 0] - nz_trim
+    q = res.x[:, 7] - res.x[0, 7]
+    de = res.u_cmd[:, 1] - res.u_cmd[0, 1]
+    std = np.array([est_design.parameters["nz_noise_g"], est_design.parameters["q_noise_rps"]])
+    meas = np.column_stack([nz, q]) + rng.standard_normal((len(nz), 2)) * std / math.sqrt(res.dt_s)
+    v = np.column_stack([meas, de])
+    xc = np.zeros(ad.shape[0])
+    est = np.zeros((len(nz), cd.shape[0]))
+    for k in range(len(nz)):
+        est[k] = cd @ xc + dd @ v[k]
+        xc = ad @ xc + bd @ v[k]
+    alpha_err = est[:, 0] - (res.x[:, 1] - res.x[0, 1])
+    skip = round(1.0 / res.dt_s)
+    tail = alpha_err[skip:] if len(alpha_err) > skip else alpha_err
+    return {
+        "alpha_error_rms_rad": float(np.sqrt(np.mean(tail**2))),
+        "alpha_error_peak_rad": float(np.max(np.abs(tail))),
+        "alpha_rms_rad": float(np.sqrt(np.mean((res.x[skip:, 1] - res.x[0, 1]) ** 2))),
+        "predicted_alpha_error_rms_rad": est_design.choice.get("alpha_rms_error_rad"),
+    }
+
+
+def log_metadata(sc: Scenario, p: PointRun, model_name: str, seed, dt_s: float, ctrl, checks):
+    """The MCAP metadata records of one run: run, scenario, trim, linear model, controller,
+    the robustness verdicts of its point."""
+    from flightval.flightlog import run_metadata
+
+    point_checks = [c.to_dict() for c in checks if c.point == p.label]
+    lin = p.lins.get(model_name)
+    return {
+        "run": run_metadata(
+            scenario=sc.name, point=p.label, model=model_name, seed=seed, dt_s=dt_s
+        ),
+        "scenario": {"toml": sc.text, "validated": sc.to_json()},
+        "trim": {"json": json.dumps(to_jsonable(p.trims[model_name].to_dict()))},
+        "linear_model": {"json": json.dumps(to_jsonable(lin.to_dict() if lin else None))},
+        "controller": {"json": json.dumps(to_jsonable(ctrl.to_dict()))},
+        "verdicts": {"json": json.dumps(to_jsonable(point_checks))},
+    }
+
+
+def _sim_model(sc: Scenario, name: str, cfg):
+    """The model a run flies, built once per process (JSBSim at the run's step)."""
+    from flightval.models import cached_model
+
+    kw = {"dt_s": cfg.dt_s / cfg.jsbsim_substeps} if name == "jsbsim" else {}
+    return cached_model(name, sc["aircraft"]["name"], **kw)
+
+
+def _run_model(model, model_name: str, p: PointRun, controller, cfg, commands, gust, seed):
+    """One closed-loop run of a model from its trim at the point."""
+    from flightval.simulate.runner import simulate_casadi, simulate_jsbsim
+
+    if model_name == "casadi":
+        return simulate_casadi(
+            model, p.trims["casadi"], controller, cfg, commands=commands, gust=gust, seed=seed
+        )
+    return simulate_jsbsim(
+        model, p.condition, controller, cfg, commands=commands, gust=gust, seed=seed
+    )
+
+
+def _linear_consistency(lin, ctrl, params, cfg, res) -> dict:
+    """Gust-only RMS of alpha, q, nz: the linear closed loop's steady-state prediction
+    (Lyapunov) beside what the nonlinear run measured (after the first 2 s)."""
+    from flightval.simulate.linear_check import linear_gust_rms
+
+    try:
+        pred = linear_gust_rms(lin, ctrl, params, cfg)
+    except (CheckFailed, InputError, ValueError, np.linalg.LinAlgError) as exc:
+        return {"error": str(exc)}
+    t_from = min(2.0, cfg.duration_s / 2)
+    measured = {s: float(res.rms_deviation(s, t_from_s=t_from)) for s in pred.rms}
+    return {"predicted_rms": pred.rms, "measured_rms": measured, "gust_only": True}
+
+
+def _calm_response(sc: Scenario, p, model_name: str, model, flown, cfg, commands, run_dir, meta):
+    """The calm-air command response at a point: the scenario's commands, no gust, no sensor
+    noise; logged beside the gusty runs, replayed for step metrics and judged against the
+    ``[requirements]`` limits of every channel commanded by a step."""
+    from flightval.flightlog import log_file_name, read_log, write_run_log
+    from flightval.replay import analyze_log
+    from flightval.requirements.response import command_response_verdicts
+    from flightval.simulate.config import SensorSpec
+
+    calm_cfg = replace(cfg, sensors=SensorSpec())
+    res = _run_model(model, model_name, p, flown, calm_cfg, commands, None, 0)
+    path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, "calm")
+    write_run_log(path, dt_s=cfg.dt_s, channels=res.channels(), events=res.events, metadata=meta)
+    tracking = analyze_log(read_log(path)).to_dict()["tracking"]
+    steps = [
+        _REFERENCE_FIELDS[c["channel"]]
+        for c in sc["simulation"]["command"]
+        if c["kind"] == "step" and c["amplitude"] != 0.0
+    ]
+    settings = requirement_settings(sc)
+    verdicts = [
+        apply_policy(v.at(point=p.label, model=model_name), settings)
+        for v in command_response_verdicts(tracking, steps, settings)
+    ]
+    first: dict[str, Any] = next((m for m in tracking if m["channel"] in steps), {})
+    return {
+        "log": str(path),
+        "departed": res.departed,
+        **{k: first.get(k) for k in _RESPONSE_KEYS},
+        "channels": {m["channel"]: {k: m.get(k) for k in _RESPONSE_KEYS} for m in tracking},
+        "verdicts": verdicts,
+    }
+
+
+_RESPONSE_KEYS = ("rise_time_s", "overshoot_pct", "settling_time_s", "steady_state_error")
+#: Scenario command channel -> the /reference field (and response field) it is logged as.
+_REFERENCE_FIELDS = {"q": "q_rps", "phi": "phi_rad", "beta": "beta_rad", "nz": "nz_g",
+                     "alpha": "alpha_rad"}  # fmt: skip
+
+
+def _gust_response(res, cfg, p, model_name: str, sc: Scenario) -> list:
+    """Verdicts of a gust-only run: RMS deviations (after the first 2 s) and surface peaks."""
+    from flightval.requirements.response import gust_response_verdicts, surface_peaks
+
+    surfaces = ("elevator", "aileron", "rudder")
+    t_from = min(2.0, cfg.duration_s / 2)
+    rms = {
+        "alpha_rad": res.rms_deviation("alpha", t_from),
+        "q_rps": res.rms_deviation("q", t_from),
+        "nz_g": res.rms_deviation("nz", t_from),
+    }
+    peaks = surface_peaks(res.t_s, {s: res.surfaces_deg[:, k] for k, s in enumerate(surfaces)})
+    limits = dict(zip(surfaces, cfg.actuators.limits_deg, strict=True))
+    rates = dict(zip(surfaces, cfg.actuators.rate_limits_dps, strict=True))
+    settings = requirement_settings(sc)
+    return [
+        apply_policy(v.at(point=p.label, model=model_name), settings)
+        for v in gust_response_verdicts(rms, peaks, limits, rates, settings)
+    ]
+
+
+def simulate(
+    sc: Scenario,
+    points: Sequence[PointRun],
+    designs: Mapping[tuple[int, int], Any],
+    checks: Sequence[Any],
+    run_dir: Path,
+    prog: RunProgress,
+) -> SimulateStage:
+    """Fly every chosen point on every model and seed (``[simulation]``), log and replay
+    each run; ``failures`` names runs without a trim or controller and departures (in run
+    order), then departed calm-air runs."""
+    from flightval.flightlog import log_file_name, read_log, write_run_log
+    from flightval.replay import analyze_log
+    from flightval.simulate.config import SensorSpec, SimConfig
+    from flightval.simulate.runner import make_gust
+
+    sim = sc["simulation"]
+    if not sim["enabled"]:
+        return SimulateStage()
+    chosen = sim["points"] or [p.index for p in points]
+    noise = {"alpha": 0.1 * DEG, "q": 0.05 * DEG, "nz": 0.01} if sim["sensor_noise"] else {}
+    commands = scenario_commands(sc)
+    runs: list[SimRun] = []
+    failures: list[str] = []
+    jobs = [(pi, m, s) for pi in chosen for m in sim["models"] for s in sim["seeds"]]
+    step = prog.stage("nonlinear simulation + log", len(jobs))
+    models: dict[str, Any] = {}
+    flown_at: dict[int, Any] = {}  # point index -> the controller or schedule flown there
+    calm: dict[tuple[int, str], dict] = {}  # (point, model) -> calm-air command response
+    with keep_failures(failures):
+        for pi, model_name, seed in jobs:
+            p = points[pi]
+            if not p.trimmed or model_name not in p.lins:
+                failures.append(f"simulation {model_name} at {p.label}: no trim to start from")
+                step()
+                continue
+            try:
+                ctrl = sim_controller(sc, designs, pi)
+            except (ValueError, KeyError) as exc:
+                failures.append(f"simulation at {p.label}: no controller ({exc})")
+                step()
+                continue
+            if pi not in flown_at:
+                schedule = _sim_schedule(sc, points, designs, pi)
+                flown_at[pi] = schedule if schedule is not None else ctrl
+            flown = flown_at[pi]
+            cfg = SimConfig(
+                duration_s=sim["duration_s"],
+                dt_s=1.0 / sim["controller_rate_hz"],
+                sensors=SensorSpec(
+                    noise_std={k: v for k, v in noise.items() if k in ctrl.measurements}
+                ),
+            )
+            params = gust_parameters(sim, p.condition.alt_ft)
+            gust = (
+                make_gust(p.condition.vt_fps, p.condition.alt_ft, cfg, seed, params=params)
+                if params is not None
+                else None
+            )
+            if model_name not in models:
+                models[model_name] = _sim_model(sc, model_name, cfg)
+            meta = log_metadata(sc, p, model_name, seed, cfg.dt_s, ctrl, checks)
+            if commands and (pi, model_name) not in calm:
+                calm[(pi, model_name)] = _calm_response(
+                    sc, p, model_name, models[model_name], flown, cfg, commands, run_dir, meta
+                )
+            res = _run_model(models[model_name], model_name, p, flown, cfg, commands, gust, seed)
+            path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, seed)
+            origin = sc["output"]["geodetic_origin"]
+            write_run_log(
+                path,
+                dt_s=cfg.dt_s,
+                channels=res.channels(),
+                events=res.events,
+                metadata=meta,
+                geodetic_origin=tuple(origin) if origin else None,
+            )
+            metrics = analyze_log(read_log(path)).to_dict()
+            linear = None
+            gust_verdicts: list = []
+            if params is not None and not res.departed:
+                gust_only = res
+                if commands:  # the consistency check is on the gust-only response
+                    gust_only = _run_model(
+                        models[model_name], model_name, p, flown, cfg, (), gust, seed
+                    )
+                linear = _linear_consistency(p.lins["casadi"], ctrl, params, cfg, gust_only)
+                gust_verdicts = _gust_response(gust_only, cfg, p, model_name, sc)
+            est = _estimator(sc, designs, pi)
+            est_result = run_estimator_on(est, res, seed) if est is not None else None
+            if res.departed:
+                failures.append(
+                    f"simulation {model_name} at {p.label} seed {seed}: departed at "
+                    f"{res.departure_time_s:.2f} s ({res.departure_reason})"
+                )
+            runs.append(
+                SimRun(
+                    p.label,
+                    model_name,
+                    seed,
+                    str(path),
+                    res.departed,
+                    res.departure_reason,
+                    metrics,
+                    linear,
+                    est_result,
+                    res.wall_time_s,
+                    command_response=calm.get((pi, model_name)),
+                    gust_response=tuple(gust_verdicts),
+                )
+            )
+            step()
+        for (pi, model_name), cr in calm.items():
+            if cr["departed"]:
+                failures.append(f"calm-air run {model_name} at {points[pi].label}: departed")
+    return SimulateStage(tuple(runs), tuple(failures))

@@ -1,0 +1,181 @@
+"""Checks before any work starts: recipe names and parameters, the aircraft data, the
+simulation's choices and size, and the Dask scheduler (``check_scheduler``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from flightval.errors import InputError
+from flightval.pipeline.common import command_clash, flown_designs
+from flightval.scenario import Scenario
+
+__all__ = ["check_scheduler", "validate_before_work"]
+
+
+def _validate_aircraft(sc: Scenario) -> None:
+    """The scenario's aircraft exists, its data files read (``aircraft.name``), and a JSBSim
+    model is asked for only with the f16."""
+    from flightval.aircraft import check_aircraft_data
+
+    name = sc["aircraft"]["name"]
+    try:
+        check_aircraft_data(name)
+    except InputError as exc:
+        problem, _, allowed = str(exc).partition("; allowed: ")
+        raise sc.error(
+            "aircraft.name", problem, allowed or "a well-formed aircraft folder"
+        ) from None
+    models = {*sc["envelope"]["models"], *sc["simulation"]["models"]}
+    if "jsbsim" in models and Path(str(name)).name != "f16":
+        key = "envelope.models" if "jsbsim" in sc["envelope"]["models"] else "simulation.models"
+        raise sc.error(
+            key,
+            f"the JSBSim model flies only the f16, not aircraft.name = {name!r}",
+            "casadi (with any aircraft folder), or aircraft.name = 'f16' for jsbsim",
+        )
+
+
+def _validate_sim_memory(sc: Scenario) -> None:
+    """Refuse a run whose estimated memory (``SIM_BYTES_PER_SAMPLE`` per controller sample) is
+    above ``SIM_MEMORY_LIMIT_BYTES``, naming the key that made it so."""
+    from flightval.scenario import SIM_BYTES_PER_SAMPLE, SIM_MEMORY_LIMIT_BYTES
+
+    sim = sc["simulation"]
+    duration, rate = sim["duration_s"], sim["controller_rate_hz"]
+    samples = math.ceil(duration * rate)
+    estimate = samples * SIM_BYTES_PER_SAMPLE
+    if estimate <= SIM_MEMORY_LIMIT_BYTES:
+        return
+    max_samples = SIM_MEMORY_LIMIT_BYTES // SIM_BYTES_PER_SAMPLE
+    rate_only = (
+        "simulation.controller_rate_hz" in sc.overrides
+        and "simulation.duration_s" not in sc.overrides
+    )
+    key = "simulation.controller_rate_hz" if rate_only else "simulation.duration_s"
+    raise sc.error(
+        key,
+        f"simulation.duration_s {duration:g} s x simulation.controller_rate_hz {rate:g} Hz = "
+        f"{samples:,} samples per run, estimated {estimate / 1e9:.1f} GB of memory "
+        f"(~{SIM_BYTES_PER_SAMPLE / 1000:g} kB per sample: the run's arrays, its log and the "
+        f"replay of the log), above the limit of {SIM_MEMORY_LIMIT_BYTES / 1024**3:g} GiB per run",
+        f"duration_s x controller_rate_hz <= {max_samples:,} samples (e.g. "
+        f"{max_samples / rate:.0f} s at {rate:g} Hz, or {max_samples / duration:.0f} Hz for "
+        f"{duration:g} s)",
+    )
+
+
+def check_scheduler(sc: Scenario, address: str | None, timeout_s: float = 5.0) -> None:
+    """Contact the Dask scheduler ``address`` before any work starts, when the scenario will
+    use it (simulation enabled and ``simulation.monte_carlo_runs`` > 0; otherwise it is not
+    contacted): a TCP connect, then a ``distributed.Client`` handshake, each within
+    ``timeout_s``, then closed.
+
+    Raises
+    ------
+    InputError
+        ``--scheduler ADDRESS: ...`` when the address is malformed or nothing answers there.
+    """
+    from urllib.parse import urlsplit
+
+    sim = sc["simulation"]
+    if address is None or not sim["enabled"] or sim["monte_carlo_runs"] == 0:
+        return
+    allowed = (
+        "the address of a running Dask scheduler, tcp://HOST:PORT (the 'dask scheduler' command "
+        "prints it), or no --scheduler for local worker processes"
+    )
+    text = address.strip()
+    parts = urlsplit(text if "://" in text else f"tcp://{text}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if parts.scheme in ("tcp", "tls"):
+        if not host or port is None:
+            raise InputError(
+                f"--scheduler {address!r}: not a HOST:PORT address; allowed: {allowed}"
+            )
+        import socket
+
+        try:
+            socket.create_connection((host, port), timeout=timeout_s).close()
+        except OSError as exc:
+            raise InputError(
+                f"--scheduler {address!r}: cannot reach {host}:{port} within {timeout_s:g} s "
+                f"({exc}); allowed: {allowed}"
+            ) from None
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError(
+            f"--scheduler {address!r}: needs the 'distributed' package (pip install distributed)"
+            f"; allowed: {allowed}"
+        ) from None
+    try:
+        Client(text, timeout=timeout_s).close()
+    except Exception as exc:  # any failure to connect is a bad address
+        raise InputError(
+            f"--scheduler {address!r}: no Dask scheduler answered within {timeout_s:g} s "
+            f"({type(exc).__name__}: {str(exc)[:100]}); allowed: {allowed}"
+        ) from None
+
+
+def validate_before_work(sc: Scenario) -> None:
+    """Recipe names and parameters, the aircraft data, and simulation choices and size,
+    checked before any work starts (the Dask scheduler: ``check_scheduler``)."""
+    from flightval.design.recipes import RECIPE_REFERENCES, validate_scenario_designs
+
+    validate_scenario_designs(sc)
+    _validate_aircraft(sc)
+    sim = sc["simulation"]
+    n_designs = len(sc["design"])
+    n_points = len(sc["envelope"]["vt_fps"]) * len(sc["envelope"]["alt_ft"])
+    bad_designs = [d for d in sim["designs"] if d >= n_designs]
+    if bad_designs:
+        raise sc.error(
+            "simulation.designs",
+            f"indices {bad_designs} beyond the {n_designs} [[design]] entries",
+            f"0..{n_designs - 1}",
+        )
+    bad = [p for p in sim["points"] if p >= n_points]
+    if bad:
+        raise sc.error(
+            "simulation.points",
+            f"indices {bad} beyond the {n_points} envelope points",
+            f"0..{n_points - 1}",
+        )
+    if not sim["enabled"]:
+        return
+    for key, what in (("models", "models to fly"), ("seeds", "seeds (one run each)")):
+        if not sim[key]:
+            raise sc.error(
+                f"simulation.{key}",
+                "empty list while the simulation is enabled (nothing would run)",
+                f"at least one of the {what}, or simulation.enabled = false",
+            )
+    _validate_sim_memory(sc)
+    if not flown_designs(sc):
+        raise sc.error(
+            "simulation.enabled",
+            "simulations need a controller design",
+            "a [[design]] with recipe pitch_rate_cas or lateral_ltr, or enabled = false",
+        )
+    clash = command_clash(sc, flown_designs(sc))
+    if clash:
+        i, j, surface = clash
+        raise sc.error(
+            "simulation.designs",
+            f"design[{i}] and design[{j}] ({sc['design'][i]['recipe']}) both command the "
+            f"{surface}; controllers flown together must command different surfaces",
+            "indices of [[design]] entries with distinct surfaces, e.g. "
+            f"simulation.designs = [{i}] (empty: all, when they do not clash)",
+        )
+    offered = {r for di in flown_designs(sc) for r in RECIPE_REFERENCES[sc["design"][di]["recipe"]]}
+    for i, c in enumerate(sim["command"]):
+        if c["kind"] != "none" and c["channel"] not in offered:
+            raise sc.error(
+                f"simulation.command[{i}].channel",
+                f"{c['channel']!r} is not a reference of the controllers flown",
+                ", ".join(sorted(offered)),
+            )
