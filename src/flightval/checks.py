@@ -48,7 +48,7 @@ from flightval.analysis.loops import loop_quantities
 from flightval.analysis.model_form import model_form_error
 from flightval.analysis.uncertainty import flexible_mode, from_function
 from flightval.analysis.verdict import BoundCheck
-from flightval.conventions import LONGITUDINAL_STATES
+from flightval.conventions import ACTUATOR_POLE_RPS, LONGITUDINAL_STATES
 from flightval.design.plant import physical_plant, plant_template
 from flightval.design.result import Design
 from flightval.errors import InputError
@@ -155,7 +155,7 @@ def design_loop(design: Design) -> tuple[LinearSystem, LinearSystem]:
 
 def physical_plant_at(design: Design, lin: Linearization) -> LinearSystem:
     """The design's physical plant rebuilt by name at another linearisation (e.g. JSBSim's)."""
-    pole = float(design.parameters.get("actuator_rps", 20.2))
+    pole = float(design.parameters.get("actuator_rps", ACTUATOR_POLE_RPS))
     return physical_plant(lin, plant_template(design.plant), actuator_pole_rps=pole)
 
 

@@ -72,3 +72,7 @@ STATE_INDEX: dict[str, int] = {n: i for i, n in enumerate(STATE_NAMES)}
 INPUT_INDEX: dict[str, int] = {n: i for i, n in enumerate(INPUT_NAMES)}
 WIND_INDEX: dict[str, int] = {n: i for i, n in enumerate(WIND_NAMES)}
 OUTPUT_INDEX: dict[str, int] = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+#: Bandwidth of the first-order surface actuators a/(s + a) [rad/s] (Stevens & Lewis,
+#: Aircraft Control and Simulation, App. A: elevator, aileron and rudder servos).
+ACTUATOR_POLE_RPS: float = 20.2

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from flightval.conventions import ACTUATOR_POLE_RPS
 from flightval.design.controller import LinearController
 from flightval.design.observer import kalman
 from flightval.design.plant import dryden_vertical_filter, from_linearization
@@ -82,7 +83,7 @@ def aoa_plant(
     *,
     sigma_fps: float = 10.0,
     scale_ft: float = 1750.0,
-    actuator_rps: float = 20.2,
+    actuator_rps: float = ACTUATOR_POLE_RPS,
     horizontal_gust: bool = True,
     nz_bias: bool = True,
 ):
@@ -114,7 +115,7 @@ def aoa_estimator(
     scale_ft: float = 1750.0,
     nz_noise_g: float = 0.01,
     q_noise_rps: float = 0.001,
-    actuator_rps: float = 20.2,
+    actuator_rps: float = ACTUATOR_POLE_RPS,
     nz_bias_walk_g: float = 0.03,
     horizontal_gust: bool = True,
 ) -> Design:

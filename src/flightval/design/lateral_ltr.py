@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 
+from flightval.conventions import ACTUATOR_POLE_RPS
 from flightval.design.compensator import (
     design_closed_loop,
     observer_controller,
@@ -33,7 +34,7 @@ from flightval.requirements.margins import margin_requirements
 __all__ = ["LATERAL_Q_WEIGHTS", "LATERAL_R_WEIGHTS", "lateral_ltr", "lateral_plant"]
 
 
-def lateral_plant(lin, *, actuator_rps: float = 20.2):
+def lateral_plant(lin, *, actuator_rps: float = ACTUATOR_POLE_RPS):
     """x = [β, φ, p, r, δa_act, δr_act, ε_φ, ε_β]; y = [φ, β (deg), ε_φ, ε_β (deg·s)].
 
     u = [aileron, rudder] actuator commands [deg] directly (no precompensator, so that the
@@ -138,7 +139,7 @@ def lateral_ltr(
     gain_margin_db: float = 6.0,
     phase_margin_deg: float = 45.0,
     disk_margin_alpha: float = 0.667,
-    actuator_rps: float = 20.2,
+    actuator_rps: float = ACTUATOR_POLE_RPS,
 ) -> Design:
     """Lateral turn coordinator by LQG/LTR with recovery at the plant input (the actuators).
 

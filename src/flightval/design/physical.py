@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flightval.conventions import UNITS
+from flightval.conventions import ACTUATOR_POLE_RPS, UNITS
 from flightval.errors import InputError
 from flightval.lti import LinearSystem
 
@@ -158,7 +158,9 @@ def plant_template(design_plant) -> dict:
     }
 
 
-def physical_plant(lin, template: dict, actuator_pole_rps: float = 20.2) -> LinearSystem:
+def physical_plant(
+    lin, template: dict, actuator_pole_rps: float = ACTUATOR_POLE_RPS
+) -> LinearSystem:
     """Physical plant at a linearisation, built by name from a template.
 
     Uses :func:`from_linearization` and ``with_actuators`` (the same assembly the design recipes

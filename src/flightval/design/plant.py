@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from flightval.conventions import RAD2DEG, UNITS
+from flightval.conventions import ACTUATOR_POLE_RPS, RAD2DEG, UNITS
 
 # Builders (from plain matrices, and by name from a Linearization) live in ``physical``, which
 # does not import this module at import time; re-exported here (their old home).
@@ -189,7 +189,7 @@ class DesignPlant:
         return _names_index(self.outputs, [name], "output")[0]
 
     # ---- physical block ------------------------------------------------------------------
-    def with_actuators(self, inputs=None, pole_rps: float = 20.2) -> DesignPlant:
+    def with_actuators(self, inputs=None, pole_rps: float = ACTUATOR_POLE_RPS) -> DesignPlant:
         """Append first-order actuators a/(s + a) on physical inputs (default all; a = 20.2).
 
         The actuator state is named '<input>_actuator' and has the unit of the input (deg).

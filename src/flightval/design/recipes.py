@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from flightval.conventions import DEG2RAD
+from flightval.conventions import ACTUATOR_POLE_RPS, DEG2RAD
 from flightval.design.aoa_estimator import aoa_estimator
 from flightval.design.compensator import (
     design_closed_loop,
@@ -64,7 +64,9 @@ __all__ = [
 ]
 
 
-def pitch_rate_plant(lin, *, actuator_rps: float = 20.2, alpha_filter_rps: float = 10.0):
+def pitch_rate_plant(
+    lin, *, actuator_rps: float = ACTUATOR_POLE_RPS, alpha_filter_rps: float = 10.0
+):
     """The pitch-rate CAS design plant: x = [α, q, δe_act, α_F, ε], y = [α_F, q, ε] (deg)."""
     return (
         from_linearization(lin, ["alpha", "q"], ["elevator"], ["alpha", "q"])
@@ -84,7 +86,7 @@ def pitch_rate_cas(
     R: float = 2.0,
     time_weight: int = 3,
     step_deg_s: float = 1.0,
-    actuator_rps: float = 20.2,
+    actuator_rps: float = ACTUATOR_POLE_RPS,
     alpha_filter_rps: float = 10.0,
     K0=None,
 ) -> Design:

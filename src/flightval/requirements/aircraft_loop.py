@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from flightval.conventions import ACTUATOR_POLE_RPS
 from flightval.design.controller import LinearController
 from flightval.design.plant import physical_plant
 from flightval.linearize import Linearization
@@ -84,7 +85,7 @@ class AugmentedAircraft:
 
 
 def augmented_aircraft(
-    lin: Linearization, controller: LinearController, actuator_rps: float = 20.2
+    lin: Linearization, controller: LinearController, actuator_rps: float = ACTUATOR_POLE_RPS
 ) -> AugmentedAircraft:
     """The controllers closed around the airframe of ``lin`` (module docstring).
 
@@ -195,7 +196,7 @@ def point_flying_qualities(
     *,
     point: str = "",
     model: str = "",
-    actuator_rps: float = 20.2,
+    actuator_rps: float = ACTUATOR_POLE_RPS,
 ) -> PointFlyingQualities:
     """MIL-F-8785C flying qualities of the controllers flown at a point, on ``lin``'s airframe.
 

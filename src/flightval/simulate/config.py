@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.signal
 
-from flightval.conventions import DEG2RAD, OUTPUT_NAMES, STATE_NAMES
+from flightval.conventions import ACTUATOR_POLE_RPS, DEG2RAD, OUTPUT_NAMES, STATE_NAMES
 from flightval.design.controller import LinearController
 from flightval.errors import InputError
 from flightval.serialize import json_field
@@ -27,7 +27,7 @@ class ActuatorSpec:
     +-21.5 deg 80 deg/s, rudder +-30 deg 120 deg/s), order elevator, aileron, rudder.
     """
 
-    bandwidth_rps: float = 20.2
+    bandwidth_rps: float = ACTUATOR_POLE_RPS
     limits_deg: tuple[float, float, float] = (25.0, 21.5, 30.0)
     rate_limits_dps: tuple[float, float, float] = (60.0, 80.0, 120.0)
 
