@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -188,10 +189,11 @@ def _check_io(lin_c: Linearization, lin_j: Linearization, inputs, outputs) -> No
             )
 
 
-def _models():
-    from flightval.models import cached_model
+def _models() -> tuple[Any, Any]:
+    """Both models, built for this comparison (they own their files until collected)."""
+    from flightval.models import get_model
 
-    return cached_model("casadi"), cached_model("jsbsim")
+    return get_model("casadi"), get_model("jsbsim")
 
 
 def compare_models(
