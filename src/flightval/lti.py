@@ -204,7 +204,7 @@ class LinearSystem:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form: matrices as nested lists, names, poles, stability."""
+        """JSON form (no dt); kept for design/result.py and tests/test_lti.py (call it)."""
         from flightval.serialize import to_jsonable
 
         return {

@@ -93,6 +93,7 @@ class Bound:
         return out
 
     def to_dict(self, n_samples: int = 25) -> dict:
+        """Kept: the level function as samples (a callable is no JSON); tests call it."""
         lo = max(self.omega_lo_rps, 1e-6)
         hi = self.omega_hi_rps if math.isfinite(self.omega_hi_rps) else lo * 1e6
         ws = np.geomspace(lo, max(hi, lo), n_samples)

@@ -50,6 +50,8 @@ class HinfPeak:
         return 20.0 * math.log10(self.peak) if self.peak > 0 else -math.inf
 
     def to_dict(self) -> dict:
+        """Kept for tests/test_analysis_json.py and test_analysis_loops.py (call it)."""
+
         def f(x: float | None) -> float | None:
             return None if x is None or not math.isfinite(x) else float(x)
 

@@ -38,6 +38,7 @@ class LoopReport:
         return all(v.passed for v in self.verdicts)
 
     def to_dict(self, include_curves: bool = False) -> dict:
+        """Kept: curves only on request (include_curves); tests call it."""
         out: dict[str, Any] = {
             "passed": self.passed,
             "verdicts": [v.to_dict() for v in self.verdicts],

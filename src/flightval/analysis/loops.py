@@ -54,6 +54,7 @@ class LoopQuantities:
         return float(singular_values(self.S + self.T - eye)[:, 0].max())
 
     def to_dict(self) -> dict:
+        """Kept: singular-value curves instead of the complex responses (tests call it)."""
         out: dict[str, Any] = {"at": self.at, "omega_rps": self.omega_rps.tolist()}
         for key in ("L", "return_difference", "S", "T"):
             sv = singular_values(getattr(self, key))

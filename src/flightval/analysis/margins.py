@@ -25,7 +25,7 @@ from flightval.analysis.loops import loop_systems
 from flightval.analysis.sigma import freqresp, singular_values
 from flightval.analysis.verdict import BoundCheck, compare
 from flightval.errors import InputError
-from flightval.serialize import finite_or_none
+from flightval.serialize import finite_or_none, to_jsonable
 
 __all__ = [
     "ClassicalMargins",
@@ -56,18 +56,11 @@ class ClassicalMargins:
     omega_phase_cross_rps: float
     omega_gain_cross_rps: float
 
+    __json_extra__ = ("gain_margin_db",)
+
     @property
     def gain_margin_db(self) -> float:
         return 20 * math.log10(self.gain_margin) if self.gain_margin > 0 else -math.inf
-
-    def to_dict(self) -> dict:
-        return {
-            "gain_margin": finite_or_none(self.gain_margin),
-            "gain_margin_db": finite_or_none(self.gain_margin_db),
-            "phase_margin_deg": finite_or_none(self.phase_margin_deg),
-            "omega_phase_cross_rps": finite_or_none(self.omega_phase_cross_rps),
-            "omega_gain_cross_rps": finite_or_none(self.omega_gain_cross_rps),
-        }
 
 
 def classical_margins(loop: Any) -> ClassicalMargins:
@@ -113,10 +106,11 @@ class LoopAtATimeMargins:
     disk_alpha: tuple[float, ...]
 
     def to_dict(self) -> dict:
+        """Kept: one row per loop (classical and disk margins together); tests call it."""
         return {
             "at": self.at,
             "loops": [
-                {"channel": i, **c.to_dict(), "disk_alpha": finite_or_none(a)}
+                {"channel": i, **to_jsonable(c), "disk_alpha": finite_or_none(a)}
                 for i, (c, a) in enumerate(zip(self.classical, self.disk_alpha, strict=True))
             ],
         }
@@ -175,6 +169,7 @@ class DiskMargin:
         return lo, hi
 
     def to_dict(self) -> dict:
+        """Kept for requirements/disk_margins.py and tests (call it)."""
         lo, hi = self.gain_margin_db
         return {
             "at": self.at,

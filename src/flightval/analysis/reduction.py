@@ -113,6 +113,8 @@ class ReducedModel:
         return multiplicative_from_models(self.system, full, omega_rps)
 
     def to_dict(self) -> dict:
+        """Kept: state count and eigenvalue pairs, not the system; checks.py and tests call it."""
+
         def cl(z: np.ndarray) -> list:
             return [[float(x.real), float(x.imag)] for x in z]
 

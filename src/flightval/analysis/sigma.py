@@ -300,6 +300,7 @@ class SigmaResponse:
             return 20.0 * np.log10(self.sv)
 
     def to_dict(self) -> dict:
+        """Kept for tests/test_analysis_json.py (calls it); the shape is the fields."""
         return to_plain({"omega_rps": self.omega_rps, "sv": self.sv})
 
 

@@ -244,6 +244,8 @@ class ParameterVariation:
     m_exact: np.ndarray | None
 
     def to_dict(self) -> dict:
+        """Kept: σ_max curves instead of the complex ΔG (tests call it)."""
+
         def mag(x: np.ndarray) -> list:
             return singular_values(x)[:, 0].tolist()
 

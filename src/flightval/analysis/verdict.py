@@ -53,7 +53,7 @@ class BoundCheck:
     details: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON data (non-finite numbers become None)."""
+        """Plain JSON data (non-finite numbers become None); kept for checks.py and tests."""
         return {
             "name": self.name,
             "passed": bool(self.passed),

@@ -74,6 +74,7 @@ class LinearController(LinearSystem):
         )
 
     def to_dict(self) -> dict[str, Any]:
+        """The from_dict form, not LinearSystem's fields; result.py, pipeline, tests call it."""
         return {
             "name": self.name,
             "A": self.A.tolist(),

@@ -30,6 +30,7 @@ from flightval.design.result import Design
 from flightval.errors import CheckFailed, InputError
 from flightval.lti import loop_transfer
 from flightval.requirements.margins import margin_requirements
+from flightval.serialize import to_jsonable
 
 __all__ = ["LATERAL_Q_WEIGHTS", "LATERAL_R_WEIGHTS", "lateral_ltr", "lateral_plant"]
 
@@ -250,7 +251,7 @@ def lateral_ltr(
         tried = "; ".join(f"rho={pt.parameter:.3g}: {pt.reason}" for pt in sweep.points)
         raise CheckFailed(
             "lateral_ltr: no recovery parameter meets the bounds and margins; " + tried,
-            sweep.to_dict(),
+            to_jsonable(sweep),
         )
     k, ell = sweep.best.K, sweep.best.L
     return Design(
@@ -279,7 +280,7 @@ def lateral_ltr(
             "error": sweep.best.error,
             "margins": sweep.best.details,
             "margins_summary": sweep.best.reason,
-            "sweep": sweep.to_dict(),
+            "sweep": to_jsonable(sweep),
             "target_poles": target.poles,
         },
         notes=tuple(notes),

@@ -9,7 +9,7 @@ factor K(s) = K (sI - (A - BK - LC + LDK))^-1 L (:func:`lqg_compensator`); close
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.optimize
@@ -24,6 +24,7 @@ from flightval.design.observer import kalman
 from flightval.design.plant import DesignPlant
 from flightval.design.result import Design
 from flightval.lti import LinearSystem, close_loop, loop_transfer
+from flightval.serialize import json_field
 
 __all__ = [
     "LQGResult",
@@ -111,24 +112,18 @@ class LQGResult:
 
     K: np.ndarray
     L: np.ndarray
-    compensator: LinearSystem
-    closed_loop_A: np.ndarray
-    regulator_poles: np.ndarray
-    observer_poles: np.ndarray
+    compensator: LinearSystem = field(metadata=json_field(skip=True).metadata)
+    closed_loop_A: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    regulator_poles: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    observer_poles: np.ndarray = field(metadata=json_field(skip=True).metadata)
     separation_error: float
+
+    __json_extra__ = ("poles",)
 
     @property
     def poles(self) -> np.ndarray:
-        return np.linalg.eigvals(self.closed_loop_A)
-
-    def to_dict(self) -> dict:
-        cp = self.poles
-        return {
-            "K": self.K.tolist(),
-            "L": self.L.tolist(),
-            "poles": {"real": cp.real.tolist(), "imag": cp.imag.tolist()},
-            "separation_error": self.separation_error,
-        }
+        """Closed-loop eigenvalues [1/s], complex (also when every one is real)."""
+        return np.linalg.eigvals(self.closed_loop_A).astype(complex)
 
 
 def lqg(A, B, C, Q, R, G, Qn, Rn) -> LQGResult:

@@ -9,13 +9,14 @@ checked first and a failure names the offending modes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
 from flightval.design.checks import describe_modes, uncontrollable_modes, unobservable_modes
 from flightval.errors import CheckFailed, InputError
+from flightval.serialize import json_field
 
 __all__ = ["LQRResult", "dlqr", "lqr"]
 
@@ -37,16 +38,13 @@ class LQRResult:
     P: np.ndarray
     poles: np.ndarray
     dt_s: float = 0.0
-    Ad: np.ndarray | None = None
-    Bd: np.ndarray | None = None
+    Ad: np.ndarray | None = field(default=None, metadata=json_field(skip=True).metadata)
+    Bd: np.ndarray | None = field(default=None, metadata=json_field(skip=True).metadata)
 
-    def to_dict(self) -> dict:
-        return {
-            "K": self.K.tolist(),
-            "P": self.P.tolist(),
-            "poles": {"real": self.poles.real.tolist(), "imag": self.poles.imag.tolist()},
-            "dt_s": self.dt_s,
-        }
+    def __post_init__(self) -> None:
+        # eigenvalues stored complex (eigvals gives a real array when every pole is real),
+        # so the JSON form is always {"real": [...], "imag": [...]}
+        object.__setattr__(self, "poles", np.asarray(self.poles, complex))
 
 
 def _sym_sqrt(q: np.ndarray) -> np.ndarray:

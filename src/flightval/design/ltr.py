@@ -31,6 +31,7 @@ from flightval.design.lqr import lqr
 from flightval.design.observer import kalman
 from flightval.errors import InputError
 from flightval.lti import LinearSystem
+from flightval.serialize import json_field, to_jsonable
 
 __all__ = [
     "LTRPoint",
@@ -110,46 +111,22 @@ class LoopBounds:
             return False, f"recovery error {error:.4g} above {self.max_error:.4g}", tuple(verdicts)
         return True, "meets the bounds", tuple(verdicts)
 
-    def to_dict(self) -> dict:
-        def arr(x):
-            return None if x is None else [None if not np.isfinite(v) else float(v) for v in x]
-
-        return {
-            "omega_rps": self.omega_rps.tolist(),
-            "lower": arr(self.lower),
-            "upper": arr(self.upper),
-            "max_error": None if not np.isfinite(self.max_error) else self.max_error,
-        }
-
 
 @dataclass(frozen=True)
 class LTRPoint:
     """One value of the recovery parameter: gains, loop, error, verdict."""
 
     parameter: float
-    K: np.ndarray
-    L: np.ndarray
-    loop_sv: np.ndarray
-    error_w: np.ndarray
+    K: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    L: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    loop_sv: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    error_w: np.ndarray = field(metadata=json_field(skip=True).metadata)
     error: float
     stable: bool
     meets_bounds: bool
     reason: str
-    verdicts: tuple = ()
+    verdicts: tuple = field(default=(), metadata=json_field(name="bound_checks").metadata)
     details: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        from flightval.serialize import to_jsonable
-
-        return {
-            "parameter": self.parameter,
-            "error": self.error,
-            "stable": self.stable,
-            "meets_bounds": self.meets_bounds,
-            "reason": self.reason,
-            "bound_checks": [v.to_dict() for v in self.verdicts],
-            "details": to_jsonable(self.details),
-        }
 
 
 @dataclass(frozen=True)
@@ -161,12 +138,18 @@ class LTRSweep:
     """
 
     side: str
-    omega_rps: np.ndarray
-    target_sv: np.ndarray
+    omega_rps: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    target_sv: np.ndarray = field(metadata=json_field(skip=True).metadata)
     points: tuple[LTRPoint, ...]
     chosen: int | None
     rhp_zeros: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     notes: tuple[str, ...] = ()
+
+    __json_extra__ = ("parameters", "errors", "chosen_parameter")
+
+    def __post_init__(self) -> None:
+        # stored complex, so the JSON form is always {"real": [...], "imag": [...]}
+        object.__setattr__(self, "rhp_zeros", np.asarray(self.rhp_zeros, complex))
 
     @property
     def best(self) -> LTRPoint | None:
@@ -180,20 +163,10 @@ class LTRSweep:
     def parameters(self) -> np.ndarray:
         return np.array([p.parameter for p in self.points])
 
-    def to_dict(self) -> dict:
-        return {
-            "side": self.side,
-            "parameters": self.parameters.tolist(),
-            "errors": self.errors.tolist(),
-            "chosen": self.chosen,
-            "chosen_parameter": None if self.best is None else self.best.parameter,
-            "points": [p.to_dict() for p in self.points],
-            "rhp_zeros": {
-                "real": self.rhp_zeros.real.tolist(),
-                "imag": self.rhp_zeros.imag.tolist(),
-            },
-            "notes": list(self.notes),
-        }
+    @property
+    def chosen_parameter(self) -> float | None:
+        """The chosen recovery parameter, or None when none was chosen."""
+        return None if self.best is None else self.best.parameter
 
 
 def _mats(A, B, C, D):
@@ -419,7 +392,7 @@ def design_ltr(
     if sweep.best is None:
         raise CheckFailed(
             f"{name}: no recovery parameter meets the bounds; " + "; ".join(sweep.notes),
-            sweep.to_dict(),
+            to_jsonable(sweep),
         )
     k, ell = sweep.best.K, sweep.best.L
     return Design(
@@ -433,7 +406,7 @@ def design_ltr(
         choice={
             "how": "largest parameter that is stable and meets the bounds",
             "parameter": sweep.best.parameter,
-            "sweep": sweep.to_dict(),
+            "sweep": to_jsonable(sweep),
         },
         notes=sweep.notes,
     )

@@ -30,12 +30,10 @@ class ObserverResult:
     poles: np.ndarray
     method: str
 
-    def to_dict(self) -> dict:
-        return {
-            "L": self.L.tolist(),
-            "method": self.method,
-            "poles": {"real": self.poles.real.tolist(), "imag": self.poles.imag.tolist()},
-        }
+    def __post_init__(self) -> None:
+        # eigenvalues stored complex (eigvals gives a real array when every pole is real),
+        # so the JSON form is always {"real": [...], "imag": [...]}
+        object.__setattr__(self, "poles", np.asarray(self.poles, complex))
 
 
 @dataclass(frozen=True)
@@ -46,12 +44,10 @@ class KalmanResult:
     P: np.ndarray
     poles: np.ndarray
 
-    def to_dict(self) -> dict:
-        return {
-            "L": self.L.tolist(),
-            "P": self.P.tolist(),
-            "poles": {"real": self.poles.real.tolist(), "imag": self.poles.imag.tolist()},
-        }
+    def __post_init__(self) -> None:
+        # eigenvalues stored complex (eigvals gives a real array when every pole is real),
+        # so the JSON form is always {"real": [...], "imag": [...]}
+        object.__setattr__(self, "poles", np.asarray(self.poles, complex))
 
 
 def _ac(A, C):

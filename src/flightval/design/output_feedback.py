@@ -18,13 +18,14 @@ entries with exact gradients and a backtracking line search that only accepts st
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 import scipy.optimize
 
 from flightval.errors import CheckFailed, InputError
+from flightval.serialize import json_field, to_jsonable
 
 __all__ = [
     "OutputFeedbackResult",
@@ -60,21 +61,13 @@ class OutputFeedbackResult:
     iterations: int
     converged: bool
     free: np.ndarray
-    P: np.ndarray
-    S: np.ndarray
+    P: np.ndarray = field(metadata=json_field(skip=True).metadata)
+    S: np.ndarray = field(metadata=json_field(skip=True).metadata)
 
-    def to_dict(self) -> dict:
-        return {
-            "K": self.K.tolist(),
-            "J": self.J,
-            "J0": self.J0,
-            "K0": self.K0.tolist(),
-            "poles": {"real": self.poles.real.tolist(), "imag": self.poles.imag.tolist()},
-            "grad_norm": self.grad_norm,
-            "iterations": self.iterations,
-            "converged": self.converged,
-            "free": self.free.tolist(),
-        }
+    def __post_init__(self) -> None:
+        # eigenvalues stored complex (eigvals gives a real array when every pole is real),
+        # so the JSON form is always {"real": [...], "imag": [...]}
+        object.__setattr__(self, "poles", np.asarray(self.poles, complex))
 
 
 def _lyap(acl, rhs):
@@ -358,7 +351,8 @@ def design_output_feedback(
     )
     if not res.converged:
         raise CheckFailed(
-            f"{name}: iteration did not converge (gradient norm {res.grad_norm:.3g})", res.to_dict()
+            f"{name}: iteration did not converge (gradient norm {res.grad_norm:.3g})",
+            to_jsonable(res),
         )
     return Design(
         name=name,
@@ -373,5 +367,5 @@ def design_output_feedback(
             "time_weight": time_weight,
             "step": None if step is None else np.asarray(step, float),
         },
-        choice={"how": "exact-gradient BFGS from a stabilising start", **res.to_dict()},
+        choice={"how": "exact-gradient BFGS from a stabilising start", **to_jsonable(res)},
     )

@@ -403,6 +403,7 @@ class DesignPlant:
         return {n: UNITS.get(n, self.units.get(n, "")) for n in self.raw_outputs}
 
     def to_dict(self) -> dict:
+        """Kept: the assembled matrices (properties), not the blocks; design/result.py calls it."""
         return {
             "raw_units": self.raw_units,
             "states": list(self.states),

@@ -49,6 +49,7 @@ from flightval.design.recipe_params import (
 )
 from flightval.design.result import Design
 from flightval.errors import CheckFailed, InputError
+from flightval.serialize import to_jsonable
 
 __all__ = [
     "RECIPES",
@@ -135,7 +136,7 @@ def pitch_rate_cas(
             raise CheckFailed(
                 f"pitch_rate_cas: output-feedback iteration did not converge "
                 f"(gradient norm {res.grad_norm:.3g})",
-                res.to_dict(),
+                to_jsonable(res),
             )
         k = res.K
         method = "lq-output-feedback"

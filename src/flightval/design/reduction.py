@@ -44,6 +44,8 @@ class ReducedCompensator:
     stable: bool
 
     def to_dict(self) -> dict:
+        """Kept: state counts instead of the systems; tests/test_design_recipes.py calls it."""
+
         def cl(z):
             return {"real": np.real(z).tolist(), "imag": np.imag(z).tolist()}
 

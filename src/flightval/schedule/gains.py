@@ -46,14 +46,6 @@ class ScheduledGains:
     gains: dict[str, float]
     flags: tuple[str, ...] = ()
 
-    def to_dict(self) -> dict:
-        return {
-            "vt_fps": self.vt_fps,
-            "alt_ft": self.alt_ft,
-            "gains": dict(self.gains),
-            "flags": list(self.flags),
-        }
-
 
 @dataclass(frozen=True)
 class GainSchedule:
@@ -165,7 +157,7 @@ class GainSchedule:
         return int(i), int(j)
 
     def to_dict(self) -> dict:
-        """Plain JSON data: the grids, and each gain as rows over vt of values over alt."""
+        """Kept: the schedule file format (format tag, interpolation rule), read by from_dict."""
 
         def clean(arr: np.ndarray) -> list:
             return [[float(x) if math.isfinite(x) else None for x in row] for row in arr]

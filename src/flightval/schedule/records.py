@@ -55,6 +55,7 @@ class PointDesign:
         return bool(mf["check"]["passed"] and mf["exact"]["stable"])
 
     def to_dict(self) -> dict:
+        """Kept: model_form without its curves, with its verdict; tests call it."""
         mf = None
         if self.model_form is not None:
             mf = {k: v for k, v in self.model_form.items() if k not in ("m", "sigma_Q")}
@@ -117,6 +118,8 @@ class PairCheck:
         return min(self.first_order.worst_margin_db, self.exact.worst_margin_db)
 
     def to_dict(self) -> dict:
+        """Kept: nodes as {vt_fps, alt_ft}, curves left out, worst margin added."""
+
         def strip(d):
             return None if d is None else {k: v for k, v in d.items() if k != "eigenvalues"}
 
@@ -173,6 +176,7 @@ class ScheduleResult:
         return tuple(sorted(self.pairs, key=lambda p: p.worst_margin_db)[:n])
 
     def to_dict(self) -> dict:
+        """Kept: counts and grids derived from the fields; pipeline, cli and tests call it."""
         return {
             "recipe": self.settings.recipe,
             "name": self.settings.label,
