@@ -250,6 +250,43 @@ def test_aoa_estimator_nominal(lin):
     json.dumps(d.to_dict())
 
 
+def test_aoa_estimator_is_an_estimator(lin):
+    # The estimator design carries an Estimator (the stages tell estimators from controllers by
+    # this alone); a controller design carries none. The Estimator is the same filter as the
+    # design's controller form, its predicted error RMS the Kalman covariance's.
+    from flightval.design.estimator import Estimator
+
+    d = recipes.design_recipe("aoa_estimator", lin, nz_noise_g=0.02, q_noise_rps=0.002)
+    est = d.estimator
+    assert isinstance(est, Estimator)
+    assert recipes.design_recipe("pitch_rate_cas", lin).estimator is None
+    assert est.measurements == ("nz", "q") and est.known_inputs == ("elevator",)
+    assert est.system.inputs == ("nz", "q", "elevator")
+    assert est.estimates == d.controller.commands
+    assert est.estimates[:3] == ("alpha_hat", "w_w_hat", "alpha_air_hat")
+    for m in ("A", "B", "C", "D"):
+        np.testing.assert_array_equal(getattr(est.system, m), getattr(d.controller, m))
+    assert est.measurement_noise == (0.02, 0.002)
+    np.testing.assert_array_equal(est.process_noise, d.parameters["noise_intensity"])
+    assert est.predicted_rms("alpha_hat") == d.choice["alpha_rms_error_rad"]
+    assert est.predicted_rms("w_w_hat") == d.choice["w_w_rms_error_fps"]
+    assert est.predicted_rms("alpha_air_hat") == d.choice["alpha_air_rms_error_rad"]
+    # the same predictions from the error covariance P: sqrt(c P c') per estimate
+    p_err = d.gains["P"]
+    want = np.sqrt(np.einsum("ij,jk,ik->i", est.system.C, p_err, est.system.C))
+    np.testing.assert_allclose(est.predicted_error_rms, want, rtol=1e-12)
+    # sampled as software: the controller form's ZOH discretisation, exactly
+    from flightval.simulate.config import discretize_controller
+
+    zoh = discretize_controller(d.controller, 0.01, "zoh")
+    for got, ref in zip(est.discretize(0.01), zoh, strict=True):
+        np.testing.assert_array_equal(got, ref)
+    with pytest.raises(KeyError, match="not an estimate"):
+        est.predicted_rms("q_hat")
+    with pytest.raises(ValueError, match="measurements then the known inputs"):
+        Estimator(est.system, ("q", "nz"), ("elevator",), (0.1, 0.1), (), (0.0,) * 5)
+
+
 def test_aoa_gust_model_has_the_dryden_variance(lin):
     # Driven by white noise of the simulator's intensity (turbulence.NOISE_INTENSITY), the
     # estimator's gust states give w_w and u_w with variance sigma^2: the Dryden spectra
@@ -298,6 +335,7 @@ def test_aoa_estimator_on_nonlinear_gust_run(f16, seed):
     )  # fmt: skip
     res = simulate_casadi(f16, trim, cas.controller, cfg, gust=gust, seed=seed)
     r = run_estimator_on(est, res, seed)
+    assert run_estimator_on(est.estimator, res, seed) == r  # the Estimator itself, or its design
     # Tolerances, from a linear Monte Carlo of the estimator's own design model (120 records of
     # 15 s starting at trim with stationary gusts, noise as here): the inertial-alpha error over
     # sqrt(P_aa) has median 0.66, 95th percentile 1.37, 99th 1.87 (inertial alpha is seen by nz

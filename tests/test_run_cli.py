@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
+from flightval.pipeline.results import RESULTS_FORMAT_VERSION
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 
@@ -43,7 +45,9 @@ def run_json(
 def assert_report_folder(result: dict) -> None:
     run_dir = Path(result["run_dir"])
     assert (run_dir / "results.json").exists()
-    assert json.loads((run_dir / "results.json").read_text())["passed"] == result["passed"]
+    saved = json.loads((run_dir / "results.json").read_text())
+    assert saved["passed"] == result["passed"]
+    assert saved["format_version"] == result["format_version"] == RESULTS_FORMAT_VERSION == 1
     report = Path(result["report"])
     assert report.exists() and report.stat().st_size > 20_000  # figures are embedded
     html = report.read_text()
@@ -124,8 +128,9 @@ def test_recipe_references_match_the_designed_controllers(f16, nominal_trim):
     assert set(RECIPE_REFERENCES) == set(RECIPES) == set(RECIPE_COMMANDS)
     for name, refs in RECIPE_REFERENCES.items():
         design = design_recipe(name, lin)
-        if design.method == "kalman-estimator":  # not flown: its 'elevator' input is no command
+        if design.estimator is not None:  # not flown: its 'elevator' input is no command
             assert refs == () and RECIPE_COMMANDS[name] == ()
+            assert design.estimator.known_inputs == ("elevator",)
         else:
             assert design.controller.references == refs
             assert design.controller.commands == RECIPE_COMMANDS[name]
@@ -301,6 +306,7 @@ def test_ctrl_c_mid_run_keeps_every_finished_log(tmp_path):
     (results,) = tmp_path.glob("*/results.json")
     data = json.loads(results.read_text())
     assert data["aborted"] == "SIGINT" and data["passed"] is False
+    assert data["format_version"] == RESULTS_FORMAT_VERSION
     assert 1 <= len(data["logs"]) < 60
     for path in data["logs"]:
         with open(path, "rb") as f:

@@ -116,7 +116,10 @@ def _report_aborted(args: argparse.Namespace, exc) -> int:
     the one JSON object with ``--json``, a short text otherwise; the signal's exit status."""
     payload = exc.results
     if payload is None:  # stopped before the run folder existed (start-up, scenario checks)
+        from flightval.pipeline.results import RESULTS_FORMAT_VERSION
+
         payload = {
+            "format_version": RESULTS_FORMAT_VERSION,
             "scenario": None,
             "passed": False,
             "aborted": exc.signal_name,

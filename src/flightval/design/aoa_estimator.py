@@ -9,6 +9,7 @@ import numpy as np
 
 from flightval.conventions import ACTUATOR_POLE_RPS
 from flightval.design.controller import LinearController
+from flightval.design.estimator import Estimator
 from flightval.design.observer import kalman
 from flightval.design.plant import dryden_vertical_filter, from_linearization
 from flightval.design.result import Design
@@ -133,11 +134,13 @@ def aoa_estimator(
 
     Returns
     -------
-    Design whose controller is the estimator: inputs 'nz' [g], 'q' [rad/s] and the elevator
-    command (reference 'elevator' [deg]), deviations from the calm-air trim; outputs
-    ``alpha_hat`` [rad] (inertial α, the state α of the models), ``w_w_hat`` [ft/s],
-    ``alpha_air_hat`` [rad] (air-relative α, what an α vane would read), ``u_w_hat`` [ft/s]
-    and ``nz_bias_hat`` [g] (the last two 0 when their states are dropped).
+    Design whose ``estimator`` (:class:`flightval.design.estimator.Estimator`) is the filter:
+    inputs 'nz' [g], 'q' [rad/s] and the elevator command 'elevator' [deg], deviations from
+    the calm-air trim; estimates ``alpha_hat`` [rad] (inertial α, the state α of the models),
+    ``w_w_hat`` [ft/s], ``alpha_air_hat`` [rad] (air-relative α, what an α vane would read),
+    ``u_w_hat`` [ft/s] and ``nz_bias_hat`` [g] (the last two 0 when their states are
+    dropped). Its ``controller`` is the same filter in controller form (the elevator as the
+    reference 'elevator', the estimates as commands): it commands no plant input.
 
     Notes
     -----
@@ -182,19 +185,41 @@ def aoa_estimator(
         cw[2] += np.sin(alpha0) / vt * cw[3]
     if "nz_bias" in states:
         cw[4, states.index("nz_bias")] = 1.0
-    est = LinearController(
-        A=a - ell @ c,
-        B=np.hstack([ell, bu - ell @ d]),
-        C=cw,
-        D=np.zeros((5, 3)),
+    estimates = ("alpha_hat", "w_w_hat", "alpha_air_hat", "u_w_hat", "nz_bias_hat")
+    hat_states = tuple(f"{s}_hat" for s in states)
+    aerr = a - ell @ c
+    rms = np.sqrt(np.einsum("ij,jk,ik->i", cw, kf.P, cw))
+    estimator = Estimator(
+        system=LinearSystem(
+            aerr,
+            np.hstack([ell, bu - ell @ d]),
+            cw,
+            np.zeros((5, 3)),
+            hat_states,
+            ("nz", "q", "elevator"),
+            estimates,
+        ),
         measurements=("nz", "q"),
-        references=("elevator",),
-        commands=("alpha_hat", "w_w_hat", "alpha_air_hat", "u_w_hat", "nz_bias_hat"),
-        state_names=tuple(f"{s}_hat" for s in states),
+        known_inputs=("elevator",),
+        measurement_noise=(float(nz_noise_g), float(q_noise_rps)),
+        process_noise=tuple(float(v) for v in np.diag(qn)),
+        predicted_error_rms=tuple(float(v) for v in rms),
         name="alpha/gust Kalman estimator",
+    )
+    # The same filter in controller form (its "commands" are the estimates, its reference the
+    # known elevator input): ``Design.controller`` of an estimator design, flown by no stage.
+    est = LinearController(
+        A=estimator.system.A,
+        B=estimator.system.B,
+        C=estimator.system.C,
+        D=estimator.system.D,
+        measurements=estimator.measurements,
+        references=estimator.known_inputs,
+        commands=estimates,
+        state_names=hat_states,
+        name=estimator.name,
         gains={},
     )
-    aerr = a - ell @ c
     cl = LinearSystem(
         aerr,
         np.zeros((n, 0)),
@@ -204,7 +229,6 @@ def aoa_estimator(
         (),
         tuple(states),
     )
-    rms = np.sqrt(np.einsum("ij,jk,ik->i", cw, kf.P, cw))
     return Design(
         name="aoa_estimator",
         method="kalman-estimator",
@@ -230,4 +254,5 @@ def aoa_estimator(
             "slowest_error_pole": float(np.max(np.linalg.eigvals(aerr).real)),
         },
         notes=("controller is an estimator: outputs are estimates, not actuator commands",),
+        estimator=estimator,
     )

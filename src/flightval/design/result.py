@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from flightval.design.controller import LinearController
+from flightval.design.estimator import Estimator
 from flightval.design.plant import DesignPlant
 from flightval.lti import LinearSystem
 from flightval.serialize import to_jsonable as jsonable
@@ -17,7 +18,7 @@ __all__ = ["Design"]
 
 @dataclass(frozen=True)
 class Design:
-    """A controller designed at one envelope point.
+    """A controller (or an estimator) designed at one envelope point.
 
     Attributes
     ----------
@@ -27,13 +28,17 @@ class Design:
     plant : the design plant
     gains : gain matrices by name (e.g. {'K': (m, p)} or {'K': ..., 'L': ...})
     controller : the compensator as the simulator runs it (measured outputs, references →
-        actuator commands, convention units, deviations from trim)
+        actuator commands, convention units, deviations from trim); for an estimator design
+        (``estimator`` set) the same filter in controller form, whose "commands" are the
+        estimates: it drives no plant input and no stage flies or checks it
     closed_loop : the design closed loop, x' = A x + B r, y = C x + D r (design units): states
         the design-plant states then the compensator states (if any), inputs the references,
         outputs the design outputs then the design inputs u
     parameters : design parameters (weights, bounds, recovery parameter...)
     choice : record of how parameters were chosen (sweep, criterion, values tried)
     notes : warnings and remarks (e.g. right-half-plane zeros limit recovery)
+    estimator : the estimator, for an estimator design (None: a controller design); the
+        stages tell the two apart by this field alone
     """
 
     name: str
@@ -45,6 +50,7 @@ class Design:
     parameters: dict[str, Any] = field(default_factory=dict)
     choice: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    estimator: Estimator | None = None
 
     @property
     def poles(self) -> np.ndarray:

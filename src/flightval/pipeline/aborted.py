@@ -13,6 +13,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+from flightval.pipeline.results import RESULTS_FORMAT_VERSION
 from flightval.scenario import Scenario
 from flightval.serialize import to_jsonable
 
@@ -68,7 +69,8 @@ def _log_state(path: Path) -> str:
 
 def write_aborted(run_dir: Path, sc: Scenario, exc: BaseException, failures: Sequence[str]) -> None:
     """results.json of a run that stopped early (bad input found late, SIGINT/SIGTERM, a crash):
-    what failed so far and the logs already finished, so that nothing done is lost.
+    what failed so far and the logs already finished, so that nothing done is lost; it carries
+    ``format_version`` (``RESULTS_FORMAT_VERSION``) like a finished run's.
 
     ``aborted`` is the signal's name ('SIGINT', 'SIGTERM') for a run stopped by a signal, else
     'ExceptionType: message'. ``logs`` are the readable logs (``interrupted_logs`` among them:
@@ -83,6 +85,7 @@ def write_aborted(run_dir: Path, sc: Scenario, exc: BaseException, failures: Seq
     states = {str(p): _log_state(p) for p in found}
     unfinished = [p for p, st in states.items() if st == "unfinished"]
     payload = {
+        "format_version": RESULTS_FORMAT_VERSION,
         "scenario": sc.name,
         "passed": False,
         "aborted": signal_name or f"{type(exc).__name__}: {exc}",

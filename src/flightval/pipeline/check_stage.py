@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from flightval.checks import PointChecks, check_design
 from flightval.pipeline.aborted import keep_failures
@@ -14,6 +14,10 @@ from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import CheckStage, FlyingQualitiesStage, PointRun
 from flightval.requirements.policy import apply_policy
 from flightval.scenario import Scenario
+from flightval.scenario.config import to_plain
+
+if TYPE_CHECKING:
+    from flightval.design.result import Design
 
 __all__ = ["check_all", "flying_qualities"]
 
@@ -21,7 +25,7 @@ __all__ = ["check_all", "flying_qualities"]
 def check_all(
     sc: Scenario,
     points: Sequence[PointRun],
-    designs: Mapping[tuple[int, int], Any],
+    designs: Mapping[tuple[int, int], Design],
     run_dir: Path,
     prog: RunProgress,
 ) -> CheckStage:
@@ -30,9 +34,10 @@ def check_all(
     ``<run_dir>/figures`` when ``output.plots``."""
     checks: list[PointChecks] = []
     failures: list[str] = []
-    plots = sc["output"]["plots"]
+    plots = sc.config.output.plots
+    bounds = to_plain(sc.config.bounds)
     settings = requirement_settings(sc)
-    loops = {key: d for key, d in designs.items() if d.method != "kalman-estimator"}
+    loops = {key: d for key, d in designs.items() if d.estimator is None}
     step = prog.stage("robustness checks + margins", len(loops))
     with keep_failures(failures):
         for (_, pi), design in loops.items():
@@ -40,7 +45,7 @@ def check_all(
             pc = check_design(
                 design,
                 p.lins["casadi"],
-                sc["bounds"],
+                bounds,
                 point=p.label,
                 jsbsim_lin=p.lins.get("jsbsim"),
                 plot_dir=run_dir / "figures" if plots else None,
@@ -86,7 +91,7 @@ def flying_qualities(
                 p.lins[model_name], ctrl, settings, point=p.label, model=model_name
             )
             if len(groups) > 1:
-                label = f"{sc['design'][group[0]]['recipe']}#{group[0]}"
+                label = f"{sc.config.design[group[0]].recipe}#{group[0]}"
                 fq = fq.with_verdicts(tuple(v.at(design=label) for v in fq.verdicts))
             fq = fq.with_verdicts(tuple(apply_policy(v, settings) for v in fq.verdicts))
             failures += [v.summary() for v in fq.verdicts if v.fails_run]

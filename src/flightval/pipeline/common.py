@@ -10,6 +10,7 @@ from typing import Any
 from flightval.design.controller import LinearController, combine_controllers
 from flightval.requirements.policy import RequirementSettings
 from flightval.scenario import Scenario
+from flightval.scenario.config import SimulationConfig, to_plain
 
 __all__ = [
     "DEG",
@@ -27,7 +28,8 @@ DEG = math.pi / 180.0
 
 def requirement_settings(sc: Scenario) -> RequirementSettings:
     """The scenario's ``[requirements]`` as typed settings."""
-    return RequirementSettings.from_tables(sc["requirements"], sc["bounds"])
+    cfg = sc.config
+    return RequirementSettings.from_tables(to_plain(cfg.requirements), to_plain(cfg.bounds))
 
 
 def point_label(vt_fps: float, alt_ft: float) -> str:
@@ -42,18 +44,18 @@ def scenario_commands(sc: Scenario) -> list:
     from flightval.simulate import commands as cmd
 
     out: list[cmd.Command] = []
-    for c in sc["simulation"]["command"]:
-        kind, sig, amp = c["kind"], c["channel"], c["amplitude"]
+    for c in sc.config.simulation.command:
+        kind, sig, amp = c.kind, c.channel, c.amplitude
         if kind == "none" or amp == 0.0:
             continue
         if kind == "step":
-            out.append(cmd.Step(sig, amp, c["start_s"]))
+            out.append(cmd.Step(sig, amp, c.start_s))
         elif kind == "doublet":
-            out.append(cmd.Doublet(sig, amp, c["start_s"], c["width_s"]))
+            out.append(cmd.Doublet(sig, amp, c.start_s, c.width_s))
         elif kind == "ramp":
-            out.append(cmd.Ramp(sig, amp / c["width_s"], c["start_s"], c["start_s"] + c["width_s"]))
+            out.append(cmd.Ramp(sig, amp / c.width_s, c.start_s, c.start_s + c.width_s))
         elif kind == "bank_to_bank":
-            out.append(cmd.BankToBank(sig, amp, c["start_s"], c["width_s"]))
+            out.append(cmd.BankToBank(sig, amp, c.start_s, c.width_s))
     return out
 
 
@@ -63,7 +65,7 @@ def command_clash(sc: Scenario, indices) -> tuple[int, int, str] | None:
 
     owner: dict[str, int] = {}
     for di in indices:
-        for surface in RECIPE_COMMANDS[sc["design"][di]["recipe"]]:
+        for surface in RECIPE_COMMANDS[sc.config.design[di].recipe]:
             if surface in owner:
                 return owner[surface], di, surface
             owner[surface] = di
@@ -71,9 +73,14 @@ def command_clash(sc: Scenario, indices) -> tuple[int, int, str] | None:
 
 
 def flown_designs(sc: Scenario) -> list[int]:
-    """Indices of the [[design]] entries whose controllers fly together in simulations."""
-    chosen = sc["simulation"]["designs"] or range(len(sc["design"]))
-    return [di for di in chosen if sc["design"][di]["recipe"] != "aoa_estimator"]
+    """Indices of the [[design]] entries whose controllers fly together in simulations:
+    those of ``simulation.designs`` (empty: all) whose recipe is a controller (decided from the
+    recipe registry before anything is designed: an estimator commands no surface)."""
+    from flightval.schedule.settings import is_controller_recipe
+
+    designs = sc.config.design
+    chosen = sc.config.simulation.designs or range(len(designs))
+    return [di for di in chosen if is_controller_recipe(designs[di].recipe)]
 
 
 def sim_controller(
@@ -89,21 +96,22 @@ def sim_controller(
     """
     ctrls = []
     for di in flown_designs(sc):
-        scheduled = sc["design"][di]["scheduled"] and node_index is not None
+        scheduled = sc.config.design[di].scheduled and node_index is not None
         node = node_index if scheduled and node_index is not None else point_index
         ctrls.append(designs[(di, node)].controller)
     return combine_controllers(ctrls)
 
 
-def gust_parameters(sim: dict, alt_ft: float):
-    """Dryden parameters of a run from the scenario's [simulation] table (None: calm air)."""
+def gust_parameters(sim: SimulationConfig, alt_ft: float):
+    """Dryden parameters of a run at altitude ``alt_ft`` [ft] from the scenario's
+    ``[simulation]`` (None: calm air)."""
     from flightval.turbulence import dryden_parameters
 
-    if sim["gust"] == "none" and sim["gust_sigma_fps"] == 0:
+    if sim.gust == "none" and sim.gust_sigma_fps == 0:
         return None
     return dryden_parameters(
         max(alt_ft, 0.0),
-        None if sim["gust_sigma_fps"] > 0 else sim["gust"],
-        sigma_fps=sim["gust_sigma_fps"] or None,
-        length_ft=sim["gust_scale_ft"] or None,
+        None if sim.gust_sigma_fps > 0 else sim.gust,
+        sigma_fps=sim.gust_sigma_fps or None,
+        length_ft=sim.gust_scale_ft or None,
     )

@@ -12,6 +12,7 @@ from flightval.pipeline.aborted import keep_failures
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import DesignStage, PointRun
 from flightval.scenario import Scenario
+from flightval.scenario.config import to_plain
 
 __all__ = ["design_all"]
 
@@ -26,21 +27,23 @@ def design_all(sc: Scenario, points: Sequence[PointRun], prog: RunProgress) -> D
 
     designs: dict[tuple[int, int], Any] = {}
     failures: list[str] = []
-    step = prog.stage("design", len(sc["design"]) * len(points))
+    specs = sc.config.design
+    step = prog.stage("design", len(specs) * len(points))
     with keep_failures(failures):
-        for di, spec in enumerate(sc["design"]):
+        for di, spec in enumerate(specs):
+            params = to_plain(spec.params)
             for p in points:
                 if p.trimmed:
                     try:
-                        d = design_recipe(spec["recipe"], p.lins["casadi"], **spec["params"])
+                        d = design_recipe(spec.recipe, p.lins["casadi"], **params)
                     except (CheckFailed, ValueError, np.linalg.LinAlgError) as exc:
-                        failures.append(f"design {spec['recipe']} at {p.label}: {exc}")
+                        failures.append(f"design {spec.recipe} at {p.label}: {exc}")
                     else:
                         designs[(di, p.index)] = d
                         if not d.stable:
                             worst = float(np.max(d.poles.real))
                             failures.append(
-                                f"design {spec['recipe']} at {p.label}: closed loop unstable "
+                                f"design {spec.recipe} at {p.label}: closed loop unstable "
                                 f"(max Re(pole) = {worst:.4g} 1/s)"
                             )
                 step()

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from flightval.models.session import ModelSession
 from flightval.pipeline.common import gust_parameters, scenario_commands, sim_controller
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import MonteCarloStage, PointRun
@@ -24,21 +25,24 @@ def monte_carlo(
     workers: int,
     scheduler: str | None,
     prog: RunProgress,
+    session: ModelSession,
 ) -> MonteCarloStage:
     """``simulation.monte_carlo_runs`` runs per chosen point and model, each from its own
     seed and logged; ``failures`` names the runs that failed, then those that departed.
+    Cases run in this process (``workers`` = 0) use the run's ``session``; worker processes
+    have their own.
     """
-    sim = sc["simulation"]
-    n = sim["monte_carlo_runs"]
-    if not sim["enabled"] or n == 0:
+    sim = sc.config.simulation
+    n = sim.monte_carlo_runs
+    if not sim.enabled or n == 0:
         return MonteCarloStage()
     from flightval.flightlog import log_file_name
     from flightval.simulate.config import SimConfig
     from flightval.simulate.montecarlo import MonteCarloCase, run_monte_carlo
     from flightval.turbulence import child_seed
 
-    chosen = sim["points"] or [p.index for p in points]
-    cfg = SimConfig(duration_s=sim["duration_s"], dt_s=1.0 / sim["controller_rate_hz"])
+    chosen = list(sim.points) or [p.index for p in points]
+    cfg = SimConfig(duration_s=sim.duration_s, dt_s=1.0 / sim.controller_rate_hz)
     cases = []
     for pi in chosen:
         p = points[pi]
@@ -46,7 +50,7 @@ def monte_carlo(
             continue
         ctrl = sim_controller(sc, designs, pi)
         commands = tuple(c for c in scenario_commands(sc) if c.signal in ctrl.references)
-        for model_name in sim["models"]:
+        for model_name in sim.models:
             if model_name not in p.trims or not p.trims[model_name].converged:
                 continue
             for k in range(n):
@@ -68,7 +72,9 @@ def monte_carlo(
                     )
                 )
     prog.say(f"Monte Carlo: {len(cases)} runs on {workers} worker(s)")
-    res = run_monte_carlo(cases, workers=workers, scheduler=scheduler, progress=prog.enabled)
+    res = run_monte_carlo(
+        cases, workers=workers, scheduler=scheduler, progress=prog.enabled, session=session
+    )
     out = res.to_dict()
     # records are ``MonteCarloRecord``s: a failed one always carries its ``error``
     failures = [f"Monte Carlo run {r.case_id}: {r.error}" for r in res.failures]

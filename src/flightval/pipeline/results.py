@@ -3,6 +3,11 @@
 Every stage of ``flightval.pipeline.run.run_scenario`` returns one of the frozen dataclasses
 below; stages that find failures return them as a ``failures`` tuple, which ``run_scenario``
 collects in the order of the chain.
+
+``results.json`` (and ``flightval run --json``) starts with ``"format_version":
+RESULTS_FORMAT_VERSION``, also in the results of an aborted run
+(``flightval.pipeline.aborted``). Bump it when a key is renamed or removed (or its meaning or
+unit changes); adding a key does not bump it.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ if TYPE_CHECKING:
     from flightval.trim import FlightCondition, TrimResult
 
 __all__ = [
+    "RESULTS_FORMAT_VERSION",
     "CheckStage",
     "DesignStage",
     "FlyingQualitiesStage",
@@ -33,6 +39,11 @@ __all__ = [
     "SimulateStage",
     "TrimStage",
 ]
+
+
+#: Version of the layout of results.json (its top-level ``format_version``): bumped when a key
+#: is renamed or removed, not when one is added.
+RESULTS_FORMAT_VERSION: int = 1
 
 
 @dataclass(frozen=True)
@@ -119,6 +130,7 @@ class RunResult:
 
     def to_dict(self) -> dict:
         return {
+            "format_version": RESULTS_FORMAT_VERSION,
             "scenario": self.scenario,
             "passed": self.passed,
             "failures": list(self.failures),

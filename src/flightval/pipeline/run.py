@@ -14,6 +14,9 @@
 6. the report folder ``<log_dir>/<scenario>-<UTC time>/``: ``report.html`` (or ``.md``),
    ``results.json`` (what ``--json`` prints), figures and logs.
 
+One ``flightval.models.session.ModelSession`` per run owns the models, trims and compiled
+closed loops every stage shares; it is closed when the run ends, also when it is stopped.
+
 A run passes when every point trims, every design is stable and meets its bounds, the schedule
 check passes and no simulation departs. Each stage returns its result and its failures;
 ``run_scenario`` collects the failures in the order of the chain.
@@ -28,6 +31,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from flightval.checks import PointChecks
+from flightval.models.session import ModelSession
 from flightval.pipeline.aborted import abort_results, partial_failures
 from flightval.pipeline.check_stage import check_all, flying_qualities
 from flightval.pipeline.design_stage import design_all
@@ -98,11 +102,12 @@ def run_scenario(
     run_dir = scenario_run_dir(sc, log_dir, stamp=stamp)
     failures: list[str] = []
     timings: dict[str, float] = {}
-    models = list(dict.fromkeys(["casadi", *sc["envelope"]["models"], *sc["simulation"]["models"]]))
+    cfg = sc.config
+    models = list(dict.fromkeys(["casadi", *cfg.envelope.models, *cfg.simulation.models]))
     try:
-        with RunProgress(progress) as prog:
+        with ModelSession() as session, RunProgress(progress) as prog:
             t0 = time.perf_counter()
-            trimmed = trim_points(sc, models, prog)
+            trimmed = trim_points(sc, models, prog, session)
             points = trimmed.points
             timings["trim_linearize"] = time.perf_counter() - t0
             failures += trimmed.failures
@@ -134,12 +139,14 @@ def run_scenario(
             failures += scheduled.failures
             timings["schedule"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            simulated = simulate(sc, points, designs, checks, run_dir, prog)
+            simulated = simulate(sc, points, designs, checks, run_dir, prog, session)
             sims = simulated.runs
             failures += simulated.failures
             timings["simulation"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            mc = monte_carlo(sc, points, designs, checks, run_dir, workers, scheduler, prog)
+            mc = monte_carlo(
+                sc, points, designs, checks, run_dir, workers, scheduler, prog, session
+            )
             failures += mc.failures
             timings["monte_carlo"] = time.perf_counter() - t0
         schedule_verdicts = scheduled.verdicts
@@ -151,7 +158,7 @@ def run_scenario(
         )
         failures += [v.summary() for v in verdicts if v.fails_run and id(v) not in counted]
         differences = model_differences(points, sims)
-        recipes = [spec["recipe"] for spec in sc["design"]]
+        recipes = [spec.recipe for spec in cfg.design]
         designs_by_recipe: dict[str, dict[str, dict]] = {}
         for di, recipe in enumerate(recipes):
             key = recipe if recipes.count(recipe) == 1 else f"{recipe}#{di}"
@@ -178,8 +185,8 @@ def run_scenario(
             verdicts=tuple(verdicts),
         )
         report_path = None
-        if sc["output"]["report"] != "none":
-            kind = sc["output"]["report"]
+        kind = cfg.output.report
+        if kind != "none":
             report_path = run_dir / ("report.html" if kind == "html" else "report.md")
             build_report(sc, result).write(report_path, kind=kind)
         result = RunResult(**{**result.__dict__, "report_path": report_path})

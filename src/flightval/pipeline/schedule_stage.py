@@ -20,7 +20,7 @@ __all__ = ["gain_schedules"]
 def gain_schedules(sc: Scenario, run_dir: Path, workers: int, prog: RunProgress) -> ScheduleStage:
     """The gain-schedule checks, and one verdict per schedule: every neighbour pair's ΔA/ΔB/ΔC
     bound (first order and exact) met, i.e. the worst pair margin >= 0 dB."""
-    if not sc["schedule"]["enabled"]:
+    if not sc.config.schedule.enabled:
         return ScheduleStage()
     from flightval.requirements.verdict import judge
     from flightval.schedule.run import run_schedule, scheduled_settings

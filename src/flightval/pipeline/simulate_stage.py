@@ -13,11 +13,14 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
+from flightval.design.estimator import Estimator
+from flightval.design.result import Design
 from flightval.errors import CheckFailed, InputError
+from flightval.models.session import ModelSession
 from flightval.pipeline.aborted import keep_failures
 from flightval.pipeline.common import (
     DEG,
@@ -48,11 +51,12 @@ def _sim_schedule(
     every grid node was designed.
     """
     flown = flown_designs(sc)
-    if not sc["simulation"]["scheduled"] or not any(sc["design"][d]["scheduled"] for d in flown):
+    cfg = sc.config
+    if not cfg.simulation.scheduled or not any(cfg.design[d].scheduled for d in flown):
         return None
     from flightval.simulate.config import ControllerSchedule
 
-    vts, alts = sc["envelope"]["vt_fps"], sc["envelope"]["alt_ft"]
+    vts, alts = list(cfg.envelope.vt_fps), list(cfg.envelope.alt_ft)
     if len(vts) * len(alts) < 2 or sorted(vts) != list(vts) or sorted(alts) != list(alts):
         return None
     if any((di, p.index) not in designs for di in flown for p in points):
@@ -67,47 +71,68 @@ def _sim_schedule(
     )
 
 
-def _estimator(sc: Scenario, designs: Mapping[tuple[int, int], Any], point_index: int):
-    for di, spec in enumerate(sc["design"]):
-        if spec["recipe"] == "aoa_estimator" and (di, point_index) in designs:
-            return designs[(di, point_index)]
+def _estimator(
+    sc: Scenario, designs: Mapping[tuple[int, int], Design], point_index: int
+) -> Estimator | None:
+    """The estimator designed at a point (the first ``[[design]]`` that is one), or None."""
+    for di in range(len(sc.config.design)):
+        d = designs.get((di, point_index))
+        if d is not None and d.estimator is not None:
+            return d.estimator
     return None
 
 
-def run_estimator_on(est_design, res, seed: int) -> dict:
+def run_estimator_on(estimator: Estimator | Design, res, seed: int) -> dict:
     """Run the α/gust Kalman estimator as sampled software over a nonlinear run's signals.
+
+    Parameters
+    ----------
+    estimator : the estimator (``Estimator``), or an estimator design carrying one
+    res : the nonlinear run (``SimResult``)
+    seed : seed of the measurement noise
 
     Measurements nz [g] and q [rad/s] (deviations from the calm-air trim) get white noise
     of the estimator's assumed intensities (continuous intensities, so the per-sample standard
     deviation is sqrt(R / dt)); the elevator input is the actuator command (the estimator
     models the actuator itself).
-    Returns the RMS and peak of α̂ - α [rad] after the first second.
-    """
-    from flightval.simulate.config import discretize_controller
+    Returns the RMS and peak of α̂ - α [rad] after the first second, and the estimator's
+    predicted steady-state RMS of α̂ - α [rad].
 
-    ctrl = est_design.controller
-    ad, bd, cd, dd = discretize_controller(ctrl, res.dt_s, "zoh")
+    Raises
+    ------
+    ValueError
+        For a design that is not an estimator design.
+    """
+    est = estimator.estimator if isinstance(estimator, Design) else estimator
+    if est is None:
+        raise ValueError(f"design {estimator.name!r} carries no estimator")
+    if est.measurements != ("nz", "q") or est.known_inputs != ("elevator",):
+        raise ValueError(
+            f"estimator {est.name!r}: measurements {est.measurements} / known inputs "
+            f"{est.known_inputs}; this harness feeds ('nz', 'q') / ('elevator',)"
+        )
+    ad, bd, cd, dd = est.discretize(res.dt_s)
     rng = np.random.default_rng(seed)
     nz_trim = res.trim_outputs[0] if res.trim_outputs is not None else res.y[0, 0]
     nz = res.y[:, 0] - nz_trim
     q = res.x[:, 7] - res.x[0, 7]
     de = res.u_cmd[:, 1] - res.u_cmd[0, 1]
-    std = np.array([est_design.parameters["nz_noise_g"], est_design.parameters["q_noise_rps"]])
+    std = np.array(est.measurement_noise)
     meas = np.column_stack([nz, q]) + rng.standard_normal((len(nz), 2)) * std / math.sqrt(res.dt_s)
     v = np.column_stack([meas, de])
     xc = np.zeros(ad.shape[0])
-    est = np.zeros((len(nz), cd.shape[0]))
+    xhat = np.zeros((len(nz), cd.shape[0]))
     for k in range(len(nz)):
-        est[k] = cd @ xc + dd @ v[k]
+        xhat[k] = cd @ xc + dd @ v[k]
         xc = ad @ xc + bd @ v[k]
-    alpha_err = est[:, 0] - (res.x[:, 1] - res.x[0, 1])
+    alpha_err = xhat[:, est.estimates.index("alpha_hat")] - (res.x[:, 1] - res.x[0, 1])
     skip = round(1.0 / res.dt_s)
     tail = alpha_err[skip:] if len(alpha_err) > skip else alpha_err
     return {
         "alpha_error_rms_rad": float(np.sqrt(np.mean(tail**2))),
         "alpha_error_peak_rad": float(np.max(np.abs(tail))),
         "alpha_rms_rad": float(np.sqrt(np.mean((res.x[skip:, 1] - res.x[0, 1]) ** 2))),
-        "predicted_alpha_error_rms_rad": est_design.choice.get("alpha_rms_error_rad"),
+        "predicted_alpha_error_rms_rad": est.predicted_rms("alpha_hat"),
     }
 
 
@@ -130,24 +155,47 @@ def log_metadata(sc: Scenario, p: PointRun, model_name: str, seed, dt_s: float, 
     }
 
 
-def _sim_model(sc: Scenario, name: str, cfg):
-    """The model a run flies, built once per process (JSBSim at the run's step)."""
-    from flightval.models import cached_model
-
+def _sim_model(sc: Scenario, name: str, cfg, session: ModelSession):
+    """The model a run flies, built once in the run's session (JSBSim at the run's step)."""
     kw = {"dt_s": cfg.dt_s / cfg.jsbsim_substeps} if name == "jsbsim" else {}
-    return cached_model(name, sc["aircraft"]["name"], **kw)
+    return session.model(name, sc.config.aircraft.name, **kw)
 
 
-def _run_model(model, model_name: str, p: PointRun, controller, cfg, commands, gust, seed):
-    """One closed-loop run of a model from its trim at the point."""
+def _run_model(
+    model,
+    model_name: str,
+    p: PointRun,
+    controller,
+    cfg,
+    commands,
+    gust,
+    seed,
+    session: ModelSession,
+):
+    """One closed-loop run of a model from its trim at the point (compiled loops reused from
+    the run's ``session``)."""
     from flightval.simulate.runner import simulate_casadi, simulate_jsbsim
 
     if model_name == "casadi":
         return simulate_casadi(
-            model, p.trims["casadi"], controller, cfg, commands=commands, gust=gust, seed=seed
+            model,
+            p.trims["casadi"],
+            controller,
+            cfg,
+            commands=commands,
+            gust=gust,
+            seed=seed,
+            session=session,
         )
     return simulate_jsbsim(
-        model, p.condition, controller, cfg, commands=commands, gust=gust, seed=seed
+        model,
+        p.condition,
+        controller,
+        cfg,
+        commands=commands,
+        gust=gust,
+        seed=seed,
+        session=session,
     )
 
 
@@ -165,7 +213,18 @@ def _linear_consistency(lin, ctrl, params, cfg, res) -> dict:
     return {"predicted_rms": pred.rms, "measured_rms": measured, "gust_only": True}
 
 
-def _calm_response(sc: Scenario, p, model_name: str, model, flown, cfg, commands, run_dir, meta):
+def _calm_response(
+    sc: Scenario,
+    p,
+    model_name: str,
+    model,
+    flown,
+    cfg,
+    commands,
+    run_dir,
+    meta,
+    session: ModelSession,
+):
     """The calm-air command response at a point: the scenario's commands, no gust, no sensor
     noise; logged beside the gusty runs, replayed for step metrics and judged against the
     ``[requirements]`` limits of every channel commanded by a step."""
@@ -175,14 +234,14 @@ def _calm_response(sc: Scenario, p, model_name: str, model, flown, cfg, commands
     from flightval.simulate.config import SensorSpec
 
     calm_cfg = replace(cfg, sensors=SensorSpec())
-    res = _run_model(model, model_name, p, flown, calm_cfg, commands, None, 0)
+    res = _run_model(model, model_name, p, flown, calm_cfg, commands, None, 0, session)
     path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, "calm")
     write_run_log(path, dt_s=cfg.dt_s, channels=res.channels(), events=res.events, metadata=meta)
     tracking = analyze_log(read_log(path)).to_dict()["tracking"]
     steps = [
-        _REFERENCE_FIELDS[c["channel"]]
-        for c in sc["simulation"]["command"]
-        if c["kind"] == "step" and c["amplitude"] != 0.0
+        _REFERENCE_FIELDS[c.channel]
+        for c in sc.config.simulation.command
+        if c.kind == "step" and c.amplitude != 0.0
     ]
     settings = requirement_settings(sc)
     verdicts = [
@@ -233,24 +292,26 @@ def simulate(
     checks: Sequence[Any],
     run_dir: Path,
     prog: RunProgress,
+    session: ModelSession,
 ) -> SimulateStage:
     """Fly every chosen point on every model and seed (``[simulation]``), log and replay
     each run; ``failures`` names runs without a trim or controller and departures (in run
-    order), then departed calm-air runs."""
+    order), then departed calm-air runs. Models and compiled loops come from the run's
+    ``session``."""
     from flightval.flightlog import log_file_name, read_log, write_run_log
     from flightval.replay import analyze_log
     from flightval.simulate.config import SensorSpec, SimConfig
     from flightval.simulate.runner import make_gust
 
-    sim = sc["simulation"]
-    if not sim["enabled"]:
+    sim = sc.config.simulation
+    if not sim.enabled:
         return SimulateStage()
-    chosen = sim["points"] or [p.index for p in points]
-    noise = {"alpha": 0.1 * DEG, "q": 0.05 * DEG, "nz": 0.01} if sim["sensor_noise"] else {}
+    chosen = list(sim.points) or [p.index for p in points]
+    noise = {"alpha": 0.1 * DEG, "q": 0.05 * DEG, "nz": 0.01} if sim.sensor_noise else {}
     commands = scenario_commands(sc)
     runs: list[SimRun] = []
     failures: list[str] = []
-    jobs = [(pi, m, s) for pi in chosen for m in sim["models"] for s in sim["seeds"]]
+    jobs = [(pi, m, s) for pi in chosen for m in sim.models for s in sim.seeds]
     step = prog.stage("nonlinear simulation + log", len(jobs))
     models: dict[str, Any] = {}
     flown_at: dict[int, Any] = {}  # point index -> the controller or schedule flown there
@@ -273,8 +334,8 @@ def simulate(
                 flown_at[pi] = schedule if schedule is not None else ctrl
             flown = flown_at[pi]
             cfg = SimConfig(
-                duration_s=sim["duration_s"],
-                dt_s=1.0 / sim["controller_rate_hz"],
+                duration_s=sim.duration_s,
+                dt_s=1.0 / sim.controller_rate_hz,
                 sensors=SensorSpec(
                     noise_std={k: v for k, v in noise.items() if k in ctrl.measurements}
                 ),
@@ -286,22 +347,33 @@ def simulate(
                 else None
             )
             if model_name not in models:
-                models[model_name] = _sim_model(sc, model_name, cfg)
+                models[model_name] = _sim_model(sc, model_name, cfg, session)
             meta = log_metadata(sc, p, model_name, seed, cfg.dt_s, ctrl, checks)
             if commands and (pi, model_name) not in calm:
                 calm[(pi, model_name)] = _calm_response(
-                    sc, p, model_name, models[model_name], flown, cfg, commands, run_dir, meta
+                    sc,
+                    p,
+                    model_name,
+                    models[model_name],
+                    flown,
+                    cfg,
+                    commands,
+                    run_dir,
+                    meta,
+                    session,
                 )
-            res = _run_model(models[model_name], model_name, p, flown, cfg, commands, gust, seed)
+            res = _run_model(
+                models[model_name], model_name, p, flown, cfg, commands, gust, seed, session
+            )
             path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, seed)
-            origin = sc["output"]["geodetic_origin"]
+            origin = sc.config.output.geodetic_origin
             write_run_log(
                 path,
                 dt_s=cfg.dt_s,
                 channels=res.channels(),
                 events=res.events,
                 metadata=meta,
-                geodetic_origin=tuple(origin) if origin else None,
+                geodetic_origin=cast("tuple[float, float, float]", origin) if origin else None,
             )
             metrics = analyze_log(read_log(path)).to_dict()
             linear = None
@@ -310,7 +382,7 @@ def simulate(
                 gust_only = res
                 if commands:  # the consistency check is on the gust-only response
                     gust_only = _run_model(
-                        models[model_name], model_name, p, flown, cfg, (), gust, seed
+                        models[model_name], model_name, p, flown, cfg, (), gust, seed, session
                     )
                 linear = _linear_consistency(p.lins["casadi"], ctrl, params, cfg, gust_only)
                 gust_verdicts = _gust_response(gust_only, cfg, p, model_name, sc)
@@ -338,7 +410,7 @@ def simulate(
                 )
             )
             step()
-        for (pi, model_name), cr in calm.items():
+        for (pi, calm_model), cr in calm.items():
             if cr["departed"]:
-                failures.append(f"calm-air run {model_name} at {points[pi].label}: departed")
+                failures.append(f"calm-air run {calm_model} at {points[pi].label}: departed")
     return SimulateStage(tuple(runs), tuple(failures))

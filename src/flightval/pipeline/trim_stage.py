@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from flightval.linearize import Linearization
+from flightval.models.session import ModelSession
 from flightval.pipeline.common import DEG, point_label
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import PointRun, TrimStage
@@ -12,25 +15,27 @@ from flightval.trim import FlightCondition, TrimResult
 __all__ = ["trim_points"]
 
 
-def trim_points(sc: Scenario, models: list[str], prog: RunProgress) -> TrimStage:
-    """Trim and linearise every envelope point on every model in ``models``.
+def trim_points(
+    sc: Scenario, models: Sequence[str], prog: RunProgress, session: ModelSession
+) -> TrimStage:
+    """Trim and linearise every envelope point on every model in ``models`` (built once in
+    the run's ``session``).
 
     Points that cannot be trimmed are kept (``PointRun.trimmed`` is False for a failed
     CasADi trim); every trim that did not converge is named in ``failures``.
     """
-    from flightval.models import get_model
     from flightval.trim import trim_grid
 
-    env = sc["envelope"]
-    xcg = sc["aircraft"]["xcg"]
-    gamma_rad = env["gamma_deg"] * DEG
-    vts, alts = env["vt_fps"], env["alt_ft"]
+    env = sc.config.envelope
+    xcg = sc.config.aircraft.xcg
+    gamma_rad = env.gamma_deg * DEG
+    vts, alts = list(env.vt_fps), list(env.alt_ft)
     conditions = [FlightCondition(vt, alt, xcg, gamma_rad) for alt in alts for vt in vts]
     step = prog.stage("trim + linearise", len(conditions) * len(models))
     trims: dict[str, list[TrimResult]] = {}
     lins: dict[str, list[Linearization | None]] = {}
     for name in models:
-        model = get_model(name, aircraft=sc["aircraft"]["name"])
+        model = session.model(name, sc.config.aircraft.name)
         if name == "casadi":
             trims[name] = trim_grid(model, vts, alts, xcg, gamma_rad=gamma_rad)
         else:

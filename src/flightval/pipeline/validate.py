@@ -18,7 +18,8 @@ def _validate_aircraft(sc: Scenario) -> None:
     model is asked for only with the f16."""
     from flightval.aircraft import check_aircraft_data
 
-    name = sc["aircraft"]["name"]
+    cfg = sc.config
+    name = cfg.aircraft.name
     try:
         check_aircraft_data(name)
     except InputError as exc:
@@ -26,9 +27,9 @@ def _validate_aircraft(sc: Scenario) -> None:
         raise sc.error(
             "aircraft.name", problem, allowed or "a well-formed aircraft folder"
         ) from None
-    models = {*sc["envelope"]["models"], *sc["simulation"]["models"]}
+    models = {*cfg.envelope.models, *cfg.simulation.models}
     if "jsbsim" in models and Path(str(name)).name != "f16":
-        key = "envelope.models" if "jsbsim" in sc["envelope"]["models"] else "simulation.models"
+        key = "envelope.models" if "jsbsim" in cfg.envelope.models else "simulation.models"
         raise sc.error(
             key,
             f"the JSBSim model flies only the f16, not aircraft.name = {name!r}",
@@ -41,8 +42,8 @@ def _validate_sim_memory(sc: Scenario) -> None:
     above ``SIM_MEMORY_LIMIT_BYTES``, naming the key that made it so."""
     from flightval.scenario import SIM_BYTES_PER_SAMPLE, SIM_MEMORY_LIMIT_BYTES
 
-    sim = sc["simulation"]
-    duration, rate = sim["duration_s"], sim["controller_rate_hz"]
+    sim = sc.config.simulation
+    duration, rate = sim.duration_s, sim.controller_rate_hz
     samples = math.ceil(duration * rate)
     estimate = samples * SIM_BYTES_PER_SAMPLE
     if estimate <= SIM_MEMORY_LIMIT_BYTES:
@@ -78,8 +79,8 @@ def check_scheduler(sc: Scenario, address: str | None, timeout_s: float = 5.0) -
     """
     from urllib.parse import urlsplit
 
-    sim = sc["simulation"]
-    if address is None or not sim["enabled"] or sim["monte_carlo_runs"] == 0:
+    sim = sc.config.simulation
+    if address is None or not sim.enabled or sim.monte_carlo_runs == 0:
         return
     allowed = (
         "the address of a running Dask scheduler, tcp://HOST:PORT (the 'dask scheduler' command "
@@ -128,27 +129,28 @@ def validate_before_work(sc: Scenario) -> None:
 
     validate_scenario_designs(sc)
     _validate_aircraft(sc)
-    sim = sc["simulation"]
-    n_designs = len(sc["design"])
-    n_points = len(sc["envelope"]["vt_fps"]) * len(sc["envelope"]["alt_ft"])
-    bad_designs = [d for d in sim["designs"] if d >= n_designs]
+    cfg = sc.config
+    sim = cfg.simulation
+    n_designs = len(cfg.design)
+    n_points = len(cfg.envelope.vt_fps) * len(cfg.envelope.alt_ft)
+    bad_designs = [d for d in sim.designs if d >= n_designs]
     if bad_designs:
         raise sc.error(
             "simulation.designs",
             f"indices {bad_designs} beyond the {n_designs} [[design]] entries",
             f"0..{n_designs - 1}",
         )
-    bad = [p for p in sim["points"] if p >= n_points]
+    bad = [p for p in sim.points if p >= n_points]
     if bad:
         raise sc.error(
             "simulation.points",
             f"indices {bad} beyond the {n_points} envelope points",
             f"0..{n_points - 1}",
         )
-    if not sim["enabled"]:
+    if not sim.enabled:
         return
     for key, what in (("models", "models to fly"), ("seeds", "seeds (one run each)")):
-        if not sim[key]:
+        if not getattr(sim, key):
             raise sc.error(
                 f"simulation.{key}",
                 "empty list while the simulation is enabled (nothing would run)",
@@ -166,16 +168,16 @@ def validate_before_work(sc: Scenario) -> None:
         i, j, surface = clash
         raise sc.error(
             "simulation.designs",
-            f"design[{i}] and design[{j}] ({sc['design'][i]['recipe']}) both command the "
+            f"design[{i}] and design[{j}] ({cfg.design[i].recipe}) both command the "
             f"{surface}; controllers flown together must command different surfaces",
             "indices of [[design]] entries with distinct surfaces, e.g. "
             f"simulation.designs = [{i}] (empty: all, when they do not clash)",
         )
-    offered = {r for di in flown_designs(sc) for r in RECIPE_REFERENCES[sc["design"][di]["recipe"]]}
-    for i, c in enumerate(sim["command"]):
-        if c["kind"] != "none" and c["channel"] not in offered:
+    offered = {r for di in flown_designs(sc) for r in RECIPE_REFERENCES[cfg.design[di].recipe]}
+    for i, c in enumerate(sim.command):
+        if c.kind != "none" and c.channel not in offered:
             raise sc.error(
                 f"simulation.command[{i}].channel",
-                f"{c['channel']!r} is not a reference of the controllers flown",
+                f"{c.channel!r} is not a reference of the controllers flown",
                 ", ".join(sorted(offered)),
             )

@@ -253,7 +253,7 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
     sections = [
         ReportSection(
             "Scenario",
-            (sc["scenario"]["description"] or sc.name, f"Scenario file: {sc.path}"),
+            (sc.config.scenario.description or sc.name, f"Scenario file: {sc.path}"),
         ),
         ReportSection(
             "Requirements not met",

@@ -87,7 +87,7 @@ class ScheduleSettings:
             raise InputError("schedule: vt_fps and alt_ft need at least one value each")
 
     def to_dict(self) -> dict:
-        """The settings as JSON-ready data (the frequency grid as its size and range)."""
+        """Kept: the frequency grid as its size and range, ``name`` as the label."""
         return {
             "vt_fps": list(self.vt_fps),
             "alt_ft": list(self.alt_ft),
