@@ -48,7 +48,7 @@ from flightval.analysis.loops import loop_quantities
 from flightval.analysis.model_form import model_form_error
 from flightval.analysis.uncertainty import flexible_mode, from_function
 from flightval.analysis.verdict import BoundCheck
-from flightval.conventions import ACTUATOR_POLE_RPS, LONGITUDINAL_STATES
+from flightval.conventions import ACTUATOR_POLE_RPS, LONGITUDINAL_STATES, STATE_INDEX
 from flightval.design.plant import physical_plant, plant_template
 from flightval.design.result import Design
 from flightval.errors import InputError
@@ -400,7 +400,7 @@ def _gust_bound(lin: Linearization, design: Design, bounds: Mapping[str, Any]) -
     sub = lin.select(states=airframe, inputs=list(design.plant.commands), outputs=[output])
     gust = "w_w" if output in (*LONGITUDINAL_STATES, "nz") else "v_w"
     w_col = list(sub.wind_inputs).index(gust)
-    vt = float(lin.trim.x[0])
+    vt = float(lin.trim.x[STATE_INDEX["vt"]])
     a_w, b_w, c_w = dryden_vertical_filter(
         float(bounds["gust_sigma_fps"]), float(bounds["gust_scale_ft"]), vt
     )

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from flightval.conventions import RAD2DEG
+from flightval.conventions import RAD2DEG, STATE_INDEX
 from flightval.errors import CheckFailed, InputError
 from flightval.linearize import Linearization, Mode
 from flightval.serialize import to_jsonable
@@ -38,8 +38,8 @@ DEFAULT_OMEGA_RPS: np.ndarray = np.logspace(-1.0, 2.0, 121)
 
 #: Trim quantities compared: (label, unit, getter from TrimResult).
 _TRIM_ITEMS = (
-    ("alpha", "deg", lambda t: t.x[1] * RAD2DEG),
-    ("theta", "deg", lambda t: t.x[4] * RAD2DEG),
+    ("alpha", "deg", lambda t: t.x[STATE_INDEX["alpha"]] * RAD2DEG),
+    ("theta", "deg", lambda t: t.x[STATE_INDEX["theta"]] * RAD2DEG),
     ("elevator", "deg", lambda t: t.u[1]),
     ("throttle", "fraction", lambda t: t.u[0]),
 )

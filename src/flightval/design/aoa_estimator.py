@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flightval.conventions import ACTUATOR_POLE_RPS
+from flightval.conventions import ACTUATOR_POLE_RPS, STATE_INDEX
 from flightval.design.controller import LinearController
 from flightval.design.estimator import Estimator
 from flightval.design.observer import kalman
@@ -175,7 +175,7 @@ def aoa_estimator(
     states = plant.states
     ia = plant.state_index("alpha")
     iw = states.index("gust_w1")
-    alpha0, vt = float(lin.trim.x[1]), plant.vt_fps
+    alpha0, vt = float(lin.trim.x[STATE_INDEX["alpha"]]), plant.vt_fps
     cw = np.zeros((5, n))
     cw[0, ia] = 1.0
     cw[1, iw : iw + 2] = dryden_vertical_filter(sigma_fps, scale_ft, vt)[2][0]

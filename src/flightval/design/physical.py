@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flightval.conventions import ACTUATOR_POLE_RPS, UNITS
+from flightval.conventions import ACTUATOR_POLE_RPS, STATE_INDEX, UNITS
 from flightval.errors import InputError
 from flightval.lti import LinearSystem
 
@@ -141,7 +141,11 @@ def from_linearization(lin, states, inputs, outputs, wind=("u_w", "v_w", "w_w"))
     p = from_matrices(
         a, b, c, d, g, states=states, inputs=inputs, outputs=outputs, noise=wind, units=units
     )
-    vt = float(lin.trim.x[0]) if getattr(lin, "trim", None) is not None else float("nan")
+    vt = (
+        float(lin.trim.x[STATE_INDEX["vt"]])
+        if getattr(lin, "trim", None) is not None
+        else float("nan")
+    )
     return replace(p, Dgp=dg, vt_fps=vt)
 
 

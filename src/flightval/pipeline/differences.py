@@ -5,8 +5,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from flightval.conventions import STATE_INDEX
 from flightval.pipeline.common import DEG
 from flightval.pipeline.results import PointRun, SimRun
+
+_ALPHA, _THETA = STATE_INDEX["alpha"], STATE_INDEX["theta"]
 
 __all__ = ["model_differences"]
 
@@ -25,8 +28,8 @@ def model_differences(points: Sequence[PointRun], sims: Sequence[SimRun]) -> lis
         entry: dict[str, Any] = {
             "point": p.label,
             "trim": {
-                "alpha_deg": (tj.x[1] - tc.x[1]) / DEG,
-                "theta_deg": (tj.x[4] - tc.x[4]) / DEG,
+                "alpha_deg": (tj.x[_ALPHA] - tc.x[_ALPHA]) / DEG,
+                "theta_deg": (tj.x[_THETA] - tc.x[_THETA]) / DEG,
                 "elevator_deg": tj.u[1] - tc.u[1],
                 "throttle": tj.u[0] - tc.u[0],
             },

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flightval.conventions import STATE_INDEX
 from flightval.pipeline.results import RunResult
 from flightval.report.document import Report, ReportSection, ReportTable, text_table
 from flightval.requirements.verdict import RequirementVerdict
@@ -148,7 +149,15 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
     trims = ReportTable(
         ("point", "model", "converged", "alpha deg", "theta deg", "throttle", "elevator deg"),
         tuple(
-            (p.label, m, "yes" if t.converged else "NO", t.x[1] / DEG, t.x[4] / DEG, t.u[0], t.u[1])
+            (
+                p.label,
+                m,
+                "yes" if t.converged else "NO",
+                t.x[STATE_INDEX["alpha"]] / DEG,
+                t.x[STATE_INDEX["theta"]] / DEG,
+                t.u[0],
+                t.u[1],
+            )
             for p in result.points
             for m, t in p.trims.items()
         ),

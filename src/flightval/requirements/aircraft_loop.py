@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flightval.conventions import ACTUATOR_POLE_RPS
+from flightval.conventions import ACTUATOR_POLE_RPS, STATE_INDEX
 from flightval.design.controller import LinearController
 from flightval.design.plant import physical_plant
 from flightval.linearize import Linearization
@@ -121,7 +121,7 @@ def augmented_aircraft(
         references=tuple(controller.references),
         outputs=tuple(outputs),
         n_alpha_g_per_rad=float(lin.C[inz, ia]),
-        vt_fps=float(lin.trim.x[0]),
+        vt_fps=float(lin.trim.x[STATE_INDEX["vt"]]),
         axes=tuple(axes),
     )
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from flightval.conventions import STATE_INDEX
 from flightval.design.controller import LinearController
 from flightval.errors import CheckFailed, InputError
 from flightval.linearize import Linearization
@@ -192,7 +193,7 @@ def linear_gust_rms(
     discrete = LinearSystem(ad, bd, cd, dd, (), controller.inputs, controller.outputs, T)
     # u = K y_m, the references at zero: the closed loop's inputs are references then gusts
     loop = close_loop(plant, discrete)
-    filt = dryden_filter(params, lin.trim.x[0])
+    filt = dryden_filter(params, lin.trim.x[STATE_INDEX["vt"]])
     gad, gqd = filt.discretize(T)
     ng = gad.shape[0]
     noise = tuple(f"gust_noise{i}" for i in range(ng))
