@@ -25,33 +25,11 @@ def _aoa_with_horizontal_gust(plant, sigma_fps: float, scale_ft: float):
     realised with the state equal to u_w itself: x' = -x/τ + (2σ_u/√τ) n, u_w = x, driven by
     the white noise 'u_w_white' of intensity ``turbulence.NOISE_INTENSITY``.
     """
-    import dataclasses
-
-    j = plant.noise.index("u_w")
     tau = scale_ft / plant.vt_fps
-    n = plant.n_phys
-    ap = np.block([[plant.Ap, plant.Gp[:, [j]]], [np.zeros((1, n)), np.array([[-1.0 / tau]])]])
-    bp = np.vstack([plant.Bp, np.zeros((1, plant.Bp.shape[1]))])
-    cp = np.hstack([plant.Cp, plant.Dgp[:, [j]]])
-    gp = np.vstack([plant.Gp, np.zeros((1, plant.Gp.shape[1]))])
-    gp[:, j] = 0.0
-    gp[n, j] = 2.0 * sigma_fps / np.sqrt(tau)
-    dgp = plant.Dgp.copy()
-    dgp[:, j] = 0.0
-    noise = list(plant.noise)
-    noise[j] = "u_w_white"
-    units = dict(plant.units, gust_u="ft/s", u_w_white="ft/s per sqrt(rad/s)")
-    return dataclasses.replace(
-        plant,
-        Ap=ap,
-        Bp=bp,
-        Cp=cp,
-        Gp=gp,
-        Dgp=dgp,
-        noise=tuple(noise),
-        phys_states=(*plant.phys_states, "gust_u"),
-        units=units,
-    )
+    return plant.with_wind_filter(
+        "u_w", [[-1.0 / tau]], [[2.0 * sigma_fps / np.sqrt(tau)]], [[1.0]], ("gust_u",),
+        "u_w_white", {"gust_u": "ft/s", "u_w_white": "ft/s per sqrt(rad/s)"},
+    )  # fmt: skip
 
 
 def _aoa_with_nz_bias(plant):

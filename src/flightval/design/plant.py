@@ -226,22 +226,44 @@ class DesignPlant:
         vt = self.vt_fps if vt_fps is None else vt_fps
         if not np.isfinite(vt):
             raise InputError("vertical gust: vt_fps unknown; pass vt_fps [ft/s]")
-        j = _names_index(self.noise, ["w_w"], "wind input")[0]
         from flightval.design.physical import dryden_vertical_filter
 
         aw, bw, cw = dryden_vertical_filter(sigma_fps, scale_ft, vt)
-        n = self.n_phys
-        ap = np.block([[self.Ap, self.Gp[:, [j]] @ cw], [np.zeros((2, n)), aw]])
-        bp = np.vstack([self.Bp, np.zeros((2, self.Bp.shape[1]))])
+        return self.with_wind_filter(
+            "w_w", aw, bw, cw, ("gust_w1", "gust_w2"), "w_w_white",
+            {"gust_w1": "ft*s", "gust_w2": "ft", "w_w_white": "ft/s per sqrt(rad/s)"},
+        )  # fmt: skip
+
+    def with_wind_filter(
+        self,
+        wind: str,
+        aw: np.ndarray,
+        bw: np.ndarray,
+        cw: np.ndarray,
+        states: tuple[str, ...],
+        white: str,
+        units: dict[str, str],
+    ) -> DesignPlant:
+        """Replace the wind input ``wind`` by a shaping filter driven by white noise ``white``.
+
+        The filter ``xw' = aw xw + bw n``, ``wind = cw xw`` is appended to the physical state
+        (names ``states``); the wind's columns of G and Dg move into A and C through ``cw`` and
+        ``n`` takes its place among the noise inputs (Kalman filtering with coloured noise,
+        Stevens & Lewis sec. 5.8).
+        """
+        j = _names_index(self.noise, [wind], "wind input")[0]
+        aw, bw, cw = (np.atleast_2d(np.asarray(m, float)) for m in (aw, bw, cw))
+        n, k = self.n_phys, aw.shape[0]
+        ap = np.block([[self.Ap, self.Gp[:, [j]] @ cw], [np.zeros((k, n)), aw]])
+        bp = np.vstack([self.Bp, np.zeros((k, self.Bp.shape[1]))])
         cp = np.hstack([self.Cp, self.Dgp[:, [j]] @ cw])
-        gp = np.vstack([self.Gp, np.zeros((2, self.Gp.shape[1]))])
+        gp = np.vstack([self.Gp, np.zeros((k, self.Gp.shape[1]))])
         gp[:, j] = 0.0
         gp[n:, j] = bw[:, 0]
         dgp = self.Dgp.copy()
         dgp[:, j] = 0.0
         noise = list(self.noise)
-        noise[j] = "w_w_white"
-        units = dict(self.units, gust_w1="ft*s", gust_w2="ft", w_w_white="ft/s per sqrt(rad/s)")
+        noise[j] = white
         return replace(
             self,
             Ap=ap,
@@ -250,8 +272,8 @@ class DesignPlant:
             Gp=gp,
             Dgp=dgp,
             noise=tuple(noise),
-            phys_states=(*self.phys_states, "gust_w1", "gust_w2"),
-            units=units,
+            phys_states=(*self.phys_states, *states),
+            units=dict(self.units, **units),
         )
 
     def with_raw_output(self, name: str, c_row, d_row=None) -> DesignPlant:
