@@ -33,7 +33,15 @@ import numpy as np
 if TYPE_CHECKING:
     import control
 
-__all__ = ["REFERENCE_PREFIX", "LinearSystem", "close_loop", "loop_transfer", "reference_name"]
+__all__ = [
+    "REFERENCE_PREFIX",
+    "LinearSystem",
+    "close_loop",
+    "continuous",
+    "discretize",
+    "loop_transfer",
+    "reference_name",
+]
 
 #: Prefix of a controller input that is a reference (a command), not a measurement, so that a
 #: reference and a measurement of the same quantity ('q' commanded, 'q' measured) stay distinct.
@@ -357,3 +365,72 @@ def loop_transfer(
     k = controller.select(inputs=meas)
     neg_k = LinearSystem(k.A, k.B, -k.C, -k.D, k.states, k.inputs, k.outputs, k.dt)
     return (p, neg_k) if at == "output" else (neg_k, p)
+
+
+def discretize(
+    sys: LinearSystem, dt_s: float, method: Literal["zoh", "tustin"] = "zoh"
+) -> LinearSystem:
+    """The sampled system: exact zero-order hold or Tustin (bilinear), same names.
+
+    ZOH: ``Ad = e^{A dt}``, ``Bd = ∫_0^dt e^{A s} ds B``, ``Cd = C``, ``Dd = D`` (the matrix
+    exponential of ``[[A, B], [0, 0]] dt``). Tustin: ``s = (2/dt)(z - 1)/(z + 1)``.
+    A system without states keeps its D (and no states).
+    """
+    if sys.dt:
+        raise ValueError("discretize: the system is already discrete")
+    if sys.n_states == 0:
+        return LinearSystem(sys.A, sys.B, sys.C, sys.D, (), sys.inputs, sys.outputs, dt_s)
+    import scipy.signal
+
+    ad, bd, cd, dd, _ = scipy.signal.cont2discrete(
+        sys.matrices(), dt_s, method="zoh" if method == "zoh" else "bilinear"
+    )
+    return LinearSystem(ad, bd, cd, dd, sys.states, sys.inputs, sys.outputs, dt_s)
+
+
+def continuous(sys: LinearSystem, method: Literal["zoh", "tustin"] = "zoh") -> LinearSystem:
+    """The continuous system whose :func:`discretize` is ``sys`` (the inverse map).
+
+    ZOH: the principal matrix logarithm of ``[[Ad, Bd], [0, I]]`` divided by dt (exists and is
+    real when no eigenvalue of Ad is on the closed negative real axis, i.e. every continuous pole
+    has ``|Im λ| dt < π``). Tustin: ``A = (2/dt)(Ad + I)^-1 (Ad - I)``, then B, C, D from
+    ``Bd = M^-1 B dt``, ``Cd = C M^-1``, ``Dd = D + C M^-1 B dt/2`` with ``M = I - A dt/2``.
+
+    Raises
+    ------
+    ValueError
+        When the logarithm is not real (a pole too fast for the sample time) or ``sys`` is
+        continuous.
+    """
+    if not sys.dt:
+        raise ValueError("continuous: the system is already continuous")
+    dt = sys.dt
+    n, m = sys.n_states, sys.n_inputs
+    if n == 0:
+        return LinearSystem(sys.A, sys.B, sys.C, sys.D, (), sys.inputs, sys.outputs, 0.0)
+    ad, bd, cd, dd = sys.matrices()
+    if method == "zoh":
+        import scipy.linalg
+
+        big = np.block([[ad, bd], [np.zeros((m, n)), np.eye(m)]])
+        ev = np.linalg.eigvals(ad)
+        if np.any((np.abs(ev.imag) < 1e-12) & (ev.real <= 0.0)):
+            raise ValueError(
+                "continuous: an eigenvalue of Ad is on the negative real axis; no real "
+                "continuous system has this zero-order-hold sampling"
+            )
+        log = np.real_if_close(scipy.linalg.logm(big), tol=1e6)
+        if np.iscomplexobj(log):
+            raise ValueError("continuous: the matrix logarithm is not real")
+        a, b = log[:n, :n] / dt, log[:n, n:] / dt
+        return LinearSystem(a, b, cd, dd, sys.states, sys.inputs, sys.outputs, 0.0)
+    # Tustin inverse: Ad = (I - A dt/2)^-1 (I + A dt/2), Bd = (I - A dt/2)^-1 B dt,
+    # Cd = C (I - A dt/2)^-1, Dd = D + C (I - A dt/2)^-1 B dt/2.
+    eye = np.eye(n)
+    inv = np.linalg.inv(ad + eye)
+    a = (2.0 / dt) * inv @ (ad - eye)
+    m_inv = eye - a * dt / 2.0  # (I - A dt/2)
+    b = m_inv @ bd / dt
+    c = cd @ m_inv
+    d = dd - c @ np.linalg.solve(m_inv, b) * dt / 2.0
+    return LinearSystem(a, b, c, d, sys.states, sys.inputs, sys.outputs, 0.0)

@@ -29,6 +29,7 @@ import numpy as np
 from flightval.design.controller import LinearController
 from flightval.design.plant import physical_plant
 from flightval.lti import LinearSystem, close_loop, loop_transfer
+from flightval.schedule.flown import blend_controllers
 from flightval.schedule.nodes import (
     get_cached_model,
     stability_summary,
@@ -164,8 +165,14 @@ def check_pair(spec: dict) -> dict:
 
     Parameters
     ----------
-    spec : dict with 'aircraft', 'xcg', 'gamma_rad', 'omega_rps', 'i', 'j' (design-point data
-        from :func:`flightval.schedule.points.design_batch`)
+    spec : dict with 'aircraft', 'xcg', 'gamma_rad', 'omega_rps', 'controller_dt_s',
+        'discretisation', 'i', 'j' (design-point data from
+        :func:`flightval.schedule.points.design_batch`)
+
+    Each direction holds the bound of node i's controller for the plant change i → j, node i's
+    controller closed around the plant at j (``exact_neighbour``), and the scheduled controller
+    at the trimmed midpoint closed around the midpoint plant (``exact_midpoint``: the controller
+    the simulator flies there, :func:`flightval.schedule.flown.blend_controllers`).
     """
     w = np.asarray(spec["omega_rps"], float)
     pi, pj = spec["i"], spec["j"]
@@ -184,12 +191,20 @@ def check_pair(spec: dict) -> dict:
             "message": msg,
         }
     }
+    # The controller flown at the midpoint: the schedule's blend of the two node controllers
+    # (an edge midpoint has weight 1/2 on each end; ControllerSchedule.controller_at).
+    scheduled = blend_controllers(
+        [pi["controller"], pj["controller"]],
+        [0.5, 0.5],
+        float(spec.get("controller_dt_s", 0.01)),
+        spec.get("discretisation", "zoh"),
+    )
     for name, a, b in (("ij", pi, pj), ("ji", pj, pi)):
         res: dict[str, Any] = {"bound": bound_check(a["plant"], a["controller"], b["plant"], w)}
         res["exact_neighbour"] = exact_check(b["plant"], a["controller"])
         if lin_mid is not None:
             plant_mid = physical_plant(lin_mid, a["template"])
-            res["exact_midpoint"] = exact_check(plant_mid, a["controller"])
+            res["exact_midpoint"] = exact_check(plant_mid, scheduled)
         else:
             res["exact_midpoint"] = None
         result[name] = res

@@ -84,6 +84,8 @@ def base_spec(s: ScheduleSettings) -> dict:
         "params": dict(s.params),
         "xcg": s.xcg,
         "gamma_rad": s.gamma_rad,
+        "controller_dt_s": s.controller_dt_s,
+        "discretisation": s.discretisation,
     }
 
 

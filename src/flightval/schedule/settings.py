@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -55,6 +55,9 @@ class ScheduleSettings:
     nonsquare_rule : verdict of a pair whose plant is non-square (or G_i singular on the grid):
         'exact' (the exact closed-loop checks decide; the additive bound is reported) or
         'additive' (the additive small-gain bound must pass as well)
+    controller_dt_s, discretisation : controller period [s] and sampling law of the flown
+        schedule; the midpoint check analyses the controller the simulator flies there
+        (:meth:`flightval.schedule.flown.ControllerSchedule.controller_at`)
     """
 
     vt_fps: tuple[float, ...]
@@ -72,6 +75,8 @@ class ScheduleSettings:
     max_rounds: int = 8
     nonsquare_rule: str = "exact"
     name: str = ""
+    controller_dt_s: float = 0.01
+    discretisation: Literal["zoh", "tustin"] = "zoh"
 
     @property
     def label(self) -> str:
@@ -106,6 +111,8 @@ class ScheduleSettings:
             "max_rounds": self.max_rounds,
             "nonsquare_rule": self.nonsquare_rule,
             "name": self.label,
+            "controller_dt_s": self.controller_dt_s,
+            "discretisation": self.discretisation,
         }
 
 
@@ -149,6 +156,7 @@ def settings_from_scenario(
                 model_form=bool(cfg.bounds.model_form) or "jsbsim" in env.models,
                 omega_rps=w,
                 nonsquare_rule=sch.nonsquare_rule,
+                controller_dt_s=1.0 / float(cfg.simulation.controller_rate_hz),
             )
         )
     return out

@@ -6,13 +6,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.signal
 
 from flightval.conventions import ACTUATOR_POLE_RPS, DEG2RAD, OUTPUT_NAMES, STATE_NAMES
 from flightval.design.controller import LinearController
 from flightval.errors import InputError
+from flightval.schedule.flown import ControllerSchedule as ControllerSchedule
 from flightval.serialize import json_field
-from flightval.trim import TrimResult
 
 #: Signals a controller may measure: the 13 states then the 4 model outputs.
 SIGNAL_NAMES: tuple[str, ...] = STATE_NAMES + OUTPUT_NAMES
@@ -169,22 +168,11 @@ class SimConfig:
 def discretize_controller(
     ctrl: LinearController, dt_s: float, method: str = "zoh"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete (Ad, Bd, Cd, Dd) of a continuous controller: exact ZOH or Tustin.
+    """Discrete (Ad, Bd, Cd, Dd) of a continuous controller: exact ZOH or Tustin
+    (:func:`flightval.schedule.flown.sampled_controller`, the one sampling law)."""
+    from flightval.schedule.flown import sampled_controller
 
-    xc[k+1] = Ad xc[k] + Bd v[k], u[k] = Cd xc[k] + Dd v[k]. A static gain (no state) gets one
-    dummy state with zero matrices so that every loop has at least one controller state.
-    """
-    A, B, C, D = (
-        np.atleast_2d(np.asarray(m, dtype=float)) for m in (ctrl.A, ctrl.B, ctrl.C, ctrl.D)
-    )
-    nv = len(ctrl.measurements) + len(ctrl.references)
-    nu = len(ctrl.commands)
-    if ctrl.n_states == 0 or A.size == 0:
-        return np.zeros((1, 1)), np.zeros((1, nv)), np.zeros((nu, 1)), D.reshape(nu, nv)
-    ad, bd, cd, dd, _ = scipy.signal.cont2discrete(
-        (A, B, C, D), dt_s, method="zoh" if method == "zoh" else "bilinear"
-    )
-    return ad, bd, cd, dd
+    return sampled_controller(ctrl, dt_s, "zoh" if method == "zoh" else "tustin")
 
 
 def check_controller(ctrl: LinearController) -> None:
@@ -197,51 +185,3 @@ def check_controller(ctrl: LinearController) -> None:
             f"allowed measurements {', '.join(SIGNAL_NAMES)}; commands throttle, "
             + ", ".join(SURFACES)
         )
-
-
-@dataclass(frozen=True)
-class ControllerSchedule:
-    """Controllers of one structure on a (vt, alt) grid, blended bilinearly inside the loop.
-
-    The loop interpolates the discretised matrices, the operating points (trim measurements,
-    trim controls, trim references) and the named gains with bilinear weights of the current
-    true (vt, alt), clamped to the grid. ``controllers[i * len(alt_grid_ft) + j]`` and
-    ``trims[...]`` belong to (vt_grid_fps[i], alt_grid_ft[j]).
-    """
-
-    vt_grid_fps: tuple[float, ...]
-    alt_grid_ft: tuple[float, ...]
-    controllers: tuple[LinearController, ...]
-    trims: tuple[TrimResult, ...]
-
-    def __post_init__(self) -> None:
-        k = len(self.vt_grid_fps) * len(self.alt_grid_ft)
-        if len(self.controllers) != k or len(self.trims) != k:
-            raise InputError(f"controller schedule: expected {k} controllers and trims")
-        for g in (self.vt_grid_fps, self.alt_grid_ft):
-            if np.any(np.diff(g) <= 0):
-                raise InputError("controller schedule grids must increase")
-        c0 = self.controllers[0]
-        for c in self.controllers[1:]:
-            if (c.measurements, c.references, c.commands, c.n_states) != (
-                c0.measurements,
-                c0.references,
-                c0.commands,
-                c0.n_states,
-            ):
-                raise InputError("controller schedule: every controller needs the same structure")
-
-    @classmethod
-    def from_callable(cls, fn, vt_grid_fps, alt_grid_ft) -> ControllerSchedule:
-        """Sample ``fn(vt_fps, alt_ft) -> (LinearController, TrimResult)`` on the grid."""
-        pairs = [fn(float(v), float(a)) for v in vt_grid_fps for a in alt_grid_ft]
-        return cls(
-            tuple(map(float, vt_grid_fps)),
-            tuple(map(float, alt_grid_ft)),
-            tuple(p[0] for p in pairs),
-            tuple(p[1] for p in pairs),
-        )
-
-    @property
-    def structure(self) -> LinearController:
-        return self.controllers[0]

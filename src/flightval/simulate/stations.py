@@ -8,6 +8,7 @@ import numpy as np
 
 from flightval.conventions import INPUT_NAMES, STATE_INDEX
 from flightval.design.controller import LinearController
+from flightval.schedule.flown import grid_weights
 from flightval.simulate.config import (
     SIGNAL_NAMES,
     ControllerSchedule,
@@ -78,7 +79,7 @@ class Stations:
 
     def weights(self, vt_fps: float, alt_ft: float) -> np.ndarray:
         """Bilinear weights (K,) of a point, clamped to the grid (same law as in the loop)."""
-        return np.kron(_hat(self.vt_grid_fps, vt_fps), _hat(self.alt_grid_ft, alt_ft))
+        return grid_weights(self.vt_grid_fps, self.alt_grid_ft, vt_fps, alt_ft)
 
     def blend(self, w: np.ndarray) -> tuple[np.ndarray, ...]:
         """Weighted (Ad, Bd, Cd, Dd, y_trim, u_trim, r_trim, gains)."""
@@ -96,13 +97,6 @@ class Stations:
                 self.gains,
             )
         )
-
-
-def _hat(grid: np.ndarray, v: float) -> np.ndarray:
-    if grid.size == 1:
-        return np.ones(1)
-    vc = float(np.clip(v, grid[0], grid[-1]))
-    return np.array([np.interp(vc, grid, row) for row in np.eye(grid.size)])
 
 
 def trim_signals(trim: TrimResult, y_trim_outputs: np.ndarray) -> dict[str, float]:
