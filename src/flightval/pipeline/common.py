@@ -56,6 +56,10 @@ def scenario_commands(sc: Scenario) -> list:
             out.append(cmd.Ramp(sig, amp / c.width_s, c.start_s, c.start_s + c.width_s))
         elif kind == "bank_to_bank":
             out.append(cmd.BankToBank(sig, amp, c.start_s, c.width_s))
+        elif kind == "transition":
+            end = c.start_s + c.width_s
+            # rounded corners of width_s / 6 each (scenario.choices.CommandKind)
+            out.append(cmd.Transition(sig, amp, c.start_s, end, c.width_s / 6.0))
     return out
 
 

@@ -41,7 +41,7 @@ def monte_carlo(
     from flightval.simulate.montecarlo import MonteCarloCase, run_monte_carlo
     from flightval.turbulence import child_seed
 
-    chosen = list(sim.points) or [p.index for p in points]
+    chosen = list(sim.points) or [p.index for p in points if not p.refinement]
     cfg = SimConfig(duration_s=sim.duration_s, dt_s=1.0 / sim.controller_rate_hz)
     cases = []
     for pi in chosen:

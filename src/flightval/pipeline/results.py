@@ -55,6 +55,9 @@ class PointRun:
     condition: FlightCondition
     trims: dict[str, TrimResult]
     lins: dict[str, Linearization]
+    #: added by the schedule's refinement (a node between envelope points): checked and flown
+    #: by the schedule, not simulated on its own
+    refinement: bool = False
 
     @property
     def trimmed(self) -> bool:
@@ -67,6 +70,7 @@ class PointRun:
             "condition": self.condition.to_dict(),
             "trims": {m: t.to_dict() for m, t in self.trims.items()},
             "modes": {m: [md.to_dict() for md in lin.modes] for m, lin in self.lins.items()},
+            "refinement": self.refinement,
         }
 
 
@@ -198,6 +202,11 @@ class ScheduleStage:
     schedules: tuple[dict, ...] = ()
     verdicts: tuple[RequirementVerdict, ...] = ()
     failures: tuple[str, ...] = ()
+    #: points the refinement added (trimmed and linearised on CasADi), and their designs by
+    #: (design index, point index): they join the run's points, are checked and are flown by
+    #: the schedule
+    new_points: tuple[PointRun, ...] = ()
+    new_designs: dict[tuple[int, int], Design] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -5,9 +5,11 @@
 1. trim and linearise every envelope point on every model asked for (points that cannot be
    trimmed are reported and left out);
 2. design every ``[[design]]`` recipe at every trimmed point (CasADi linearisation);
-3. check every design against the ``[bounds]`` (``flightval.checks``), with the CasADi-vs-JSBSim
-   model-form check where JSBSim trimmed;
-4. the gain-schedule check (``flightval.schedule``) when ``[schedule] enabled``;
+3. the gain-schedule check (``flightval.schedule``) when ``[schedule] enabled``, on these
+   designs; points its refinement adds join the run's points with their designs;
+4. check every design at every point against the ``[bounds]`` and requirements
+   (``flightval.checks``, ``flightval.requirements``), with the CasADi-vs-JSBSim model-form
+   check where JSBSim trimmed, and the flying qualities;
 5. closed-loop nonlinear simulations on each model, seed and chosen point, each logged to MCAP
    and replayed for metrics (``flightval.flightlog``, ``flightval.replay``), with the linear
    prediction of the gust RMS beside the measured one; Monte Carlo runs through an executor;
@@ -125,6 +127,12 @@ def run_scenario(
             failures += designed.failures
             timings["design"] = time.perf_counter() - t0
             t0 = time.perf_counter()
+            scheduled = gain_schedules(sc, points, designs, run_dir, workers, prog, session)
+            points = (*points, *scheduled.new_points)
+            designs = {**designs, **scheduled.new_designs}
+            failures += scheduled.failures
+            timings["schedule"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
             checked = check_all(sc, points, designs, run_dir, prog)
             checks = checked.checks
             failures += checked.failures
@@ -134,10 +142,6 @@ def run_scenario(
             fq = qualities.results
             failures += qualities.failures
             timings["flying_qualities"] = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            scheduled = gain_schedules(sc, run_dir, workers, prog)
-            failures += scheduled.failures
-            timings["schedule"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             simulated = simulate(sc, points, designs, checks, run_dir, prog, session)
             sims = simulated.runs

@@ -47,22 +47,27 @@ def _sim_schedule(
 ):
     """The controllers of every grid node as a schedule on (vt, alt), or None.
 
-    Used when the scenario flies scheduled gains, at least one flown design is scheduled and
-    every grid node was designed.
+    The grid is every VT and altitude of the run's points (the envelope and the nodes the
+    schedule's refinement added); used when the scenario flies scheduled gains, at least one
+    flown design is scheduled and every grid node was designed. The same
+    ``flightval.schedule.flown.ControllerSchedule`` law is what the schedule check analysed.
     """
     flown = flown_designs(sc)
     cfg = sc.config
     if not cfg.simulation.scheduled or not any(cfg.design[d].scheduled for d in flown):
         return None
-    from flightval.simulate.config import ControllerSchedule
+    from flightval.schedule.flown import ControllerSchedule
 
-    vts, alts = list(cfg.envelope.vt_fps), list(cfg.envelope.alt_ft)
-    if len(vts) * len(alts) < 2 or sorted(vts) != list(vts) or sorted(alts) != list(alts):
+    index = {(p.condition.vt_fps, p.condition.alt_ft): p.index for p in points if p.trimmed}
+    vts = sorted({v for v, _ in index})
+    alts = sorted({a for _, a in index})
+    if len(vts) * len(alts) < 2:
         return None
-    if any((di, p.index) not in designs for di in flown for p in points):
+    if any((v, a) not in index for v in vts for a in alts):
         return None
-    index = {(p.condition.vt_fps, p.condition.alt_ft): p.index for p in points}
     order = [index[(v, a)] for v in vts for a in alts]
+    if any((di, i) not in designs for di in flown for i in order):
+        return None
     return ControllerSchedule(
         tuple(vts),
         tuple(alts),
@@ -306,7 +311,7 @@ def simulate(
     sim = sc.config.simulation
     if not sim.enabled:
         return SimulateStage()
-    chosen = list(sim.points) or [p.index for p in points]
+    chosen = list(sim.points) or [p.index for p in points if not p.refinement]
     noise = {"alpha": 0.1 * DEG, "q": 0.05 * DEG, "nz": 0.01} if sim.sensor_noise else {}
     commands = scenario_commands(sc)
     runs: list[SimRun] = []

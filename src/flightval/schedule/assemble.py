@@ -142,6 +142,7 @@ def assemble(s: ScheduleSettings, refined: Refined, out_dir: str | Path | None) 
         unresolved=tuple(unresolved),
         passed=bool(passed),
         note=note,
+        nodes=tuple(nodes[k] for k in grid_keys(vts, alts)),
     )
     if out_dir is not None:
         from flightval.schedule.plots import write_outputs

@@ -43,6 +43,7 @@ __all__ = [
     "design_point",
     "get_cached_model",
     "init_worker",
+    "node_from_design",
     "scalar_gains",
     "trim_and_linearize",
 ]
@@ -87,6 +88,9 @@ class NodeResult:
     plant : the physical plant at the node (``flightval.design.plant.physical_plant``: actuator
         commands [deg] to raw measured outputs), or None
     nominal : the nominal closed-loop check (``flightval.schedule.check.exact_check``), or None
+    lin, design : the node's CasADi ``Linearization`` (its trim in ``lin.trim``) and the
+        ``Design`` (None before they exist), so that a node designed here joins the run's
+        points and is checked and flown like them
     """
 
     vt_fps: float
@@ -101,6 +105,8 @@ class NodeResult:
     template: dict | None = None
     plant: LinearSystem | None = None
     nominal: dict | None = None
+    lin: Any = None
+    design: Any = None
 
     @property
     def ok(self) -> bool:
@@ -170,31 +176,55 @@ def design_point(
     trim, lin, msg = trim_and_linearize(model, vt_fps, alt_ft, spec["xcg"], spec["gamma_rad"], warm)
     if lin is None:
         return NodeResult(**node, status=NodeStatus.NOT_TRIMMED, message=msg), None
-    _, y = model.evaluate(trim.x, trim.u, xcg=spec["xcg"])
-    trimmed: dict[str, Any] = {
-        **node,
-        "trim": trim_to_data(trim),
-        "qbar_psf": float(y[2]),
-        "mach": float(y[3]),
-    }
     try:
         design = design_recipe(spec["recipe"], lin, **spec["params"])
     except (*MODEL_ERRORS, ArithmeticError) as exc:
         failed = NodeResult(
-            **trimmed, status=NodeStatus.DESIGN_FAILED, message=f"design failed: {exc}"
+            **_trimmed(model, spec["xcg"], node, lin),
+            status=NodeStatus.DESIGN_FAILED,
+            message=f"design failed: {exc}",
         )
         return failed, trim
+    return node_from_design(model, spec["xcg"], lin, design), trim
+
+
+def _trimmed(model: Any, xcg: float, node: dict[str, Any], lin: Any) -> dict[str, Any]:
+    trim = lin.trim
+    _, y = model.evaluate(trim.x, trim.u, xcg=xcg)
+    return {
+        **node,
+        "trim": trim_to_data(trim),
+        "qbar_psf": float(y[2]),
+        "mach": float(y[3]),
+        "lin": lin,
+    }
+
+
+def node_from_design(model: Any, xcg: float, lin: Any, design: Any) -> NodeResult:
+    """The node result of a design made at a trimmed, linearised point (the one way a node's
+    plant, template, gains and nominal check are formed, whoever designed it).
+
+    Parameters
+    ----------
+    model : the CasADi model (for dynamic pressure and Mach number at the trim)
+    xcg : c.g. [fraction cbar]
+    lin : the CasADi linearisation at the node (its trim in ``lin.trim``)
+    design : the ``Design`` made on ``lin``
+    """
+    cond = lin.trim.condition
+    node: dict[str, Any] = {"vt_fps": float(cond.vt_fps), "alt_ft": float(cond.alt_ft)}
+    trimmed = {**_trimmed(model, xcg, node, lin), "design": design}
     ctrl = design.controller
-    if not set(ctrl.commands) <= set(lin.inputs):
+    if getattr(design, "estimator", None) is not None or not set(ctrl.commands) <= set(lin.inputs):
         msg = (
             f"{NOT_A_CONTROLLER}: outputs {list(ctrl.commands)} are not plant inputs "
             f"({', '.join(lin.inputs)}); there is no loop to check"
         )
-        return NodeResult(**trimmed, status=NodeStatus.NOT_A_CONTROLLER, message=msg), trim
+        return NodeResult(**trimmed, status=NodeStatus.NOT_A_CONTROLLER, message=msg)
     plant_obj = getattr(design, "plant", None)
     if plant_obj is None or not hasattr(plant_obj, "phys_states"):
         msg = "design failed: the design does not expose its DesignPlant"
-        return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg), trim
+        return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg)
     template = plant_template(plant_obj)
     plant = physical_plant(lin, template)
     if (
@@ -206,24 +236,22 @@ def design_point(
             f"{list(ctrl.commands)} differ from the design plant's raw outputs "
             f"{template['raw_outputs']} / commands {template['commands']}"
         )
-        return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg), trim
-    gains = scalar_gains(design)
+        return NodeResult(**trimmed, status=NodeStatus.DESIGN_FAILED, message=msg)
     nominal = exact_check(plant, ctrl)
     status, msg = NodeStatus.OK, ""
     if not nominal["stable"]:
         status = NodeStatus.UNSTABLE
         msg = f"design failed: nominal closed loop unstable (max Re λ = {nominal['max_real']:.4g})"
-    designed = NodeResult(
+    return NodeResult(
         **trimmed,
         status=status,
         message=msg,
-        gains=gains,
+        gains=scalar_gains(design),
         controller=ctrl,
         template=template,
         plant=plant,
         nominal=nominal,
     )
-    return designed, trim
 
 
 def design_batch(spec: dict) -> list[NodeResult]:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -155,6 +156,8 @@ class ScheduleResult:
         with no loop to check, passes with a note)
     plots : files written
     note : why nothing was checked, or ''
+    nodes : the node results of the final grid (``flightval.schedule.points.NodeResult``, VT-major),
+        with their linearisations and designs
     """
 
     settings: ScheduleSettings
@@ -166,6 +169,7 @@ class ScheduleResult:
     passed: bool
     plots: tuple[str, ...] = ()
     note: str = ""
+    nodes: tuple[Any, ...] = ()
 
     @property
     def failed_pairs(self) -> tuple[PairCheck, ...]:

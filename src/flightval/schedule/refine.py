@@ -11,7 +11,7 @@ is off, the round limit is reached or no midpoint can be added.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from typing import Any
@@ -225,7 +225,12 @@ def round_tasks(
         say(f"round {rounds}: checked {counts['pair']} neighbour pairs")
 
 
-def refine_grid(s: ScheduleSettings, pool: Any, say: Callable[[str], None]) -> Refined:
+def refine_grid(
+    s: ScheduleSettings,
+    pool: Any,
+    say: Callable[[str], None],
+    known: Mapping[Node, NodeResult] | None = None,
+) -> Refined:
     """Run rounds of :func:`round_tasks` and midpoint refinement (module docstring).
 
     Parameters
@@ -233,10 +238,13 @@ def refine_grid(s: ScheduleSettings, pool: Any, say: Callable[[str], None]) -> R
     s : what to schedule
     pool : anything with an executor's ``submit``
     say : called with one-line progress messages
+    known : nodes already designed (e.g. the run's own designs at the envelope points): used as
+        they are, never designed again
     """
     vts = sorted(float(v) for v in s.vt_fps)
     alts = sorted(float(a) for a in s.alt_ft)
-    state = GridState(nodes={}, node_round={}, pairs={}, model_form={})
+    given = dict(known or {})
+    state = GridState(nodes=given, node_round=dict.fromkeys(given, 0), pairs={}, model_form={})
     pairs = state.pairs
     unresolved: list[str] = []
     rounds = 0

@@ -28,7 +28,7 @@ result).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from pathlib import Path
 
@@ -36,6 +36,7 @@ from flightval.design.recipes import validate_recipe
 from flightval.errors import InputError
 from flightval.schedule.assemble import assemble
 from flightval.schedule.executor import Serial, make_executor
+from flightval.schedule.points import NodeResult
 from flightval.schedule.records import PairCheck, PointDesign, ScheduleResult
 from flightval.schedule.refine import refine_grid
 from flightval.schedule.settings import (
@@ -64,6 +65,7 @@ def run_schedule(
     executor: Executor | None = None,
     out_dir: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
+    known_nodes: Mapping[tuple[float, float], NodeResult] | None = None,
 ) -> ScheduleResult:
     """Design, check and refine a gain schedule (module docstring).
 
@@ -75,6 +77,8 @@ def run_schedule(
         Dask ``Client.get_executor()``); the caller keeps ownership
     out_dir : where to write the plots and ``schedule.json`` (None: nothing written)
     progress : called with one-line progress messages
+    known_nodes : nodes already designed, by (vt_fps, alt_ft): checked as they are, not
+        designed again (``flightval run`` passes its own designs at the envelope points)
 
     Returns
     -------
@@ -90,7 +94,7 @@ def run_schedule(
         executor = own = make_executor(workers, settings.aircraft, models)
     pool: Executor | Serial = executor if executor is not None else Serial()
     try:
-        return assemble(settings, refine_grid(settings, pool, say), out_dir)
+        return assemble(settings, refine_grid(settings, pool, say, known_nodes), out_dir)
     finally:
         if own is not None:
             own.shutdown(wait=True, cancel_futures=True)

@@ -58,6 +58,7 @@ class ScheduleSettings:
     controller_dt_s, discretisation : controller period [s] and sampling law of the flown
         schedule; the midpoint check analyses the controller the simulator flies there
         (:meth:`flightval.schedule.flown.ControllerSchedule.controller_at`)
+    design_index : the scenario's ``[[design]]`` entry this schedule belongs to (-1: none)
     """
 
     vt_fps: tuple[float, ...]
@@ -77,6 +78,7 @@ class ScheduleSettings:
     name: str = ""
     controller_dt_s: float = 0.01
     discretisation: Literal["zoh", "tustin"] = "zoh"
+    design_index: int = -1
 
     @property
     def label(self) -> str:
@@ -139,7 +141,7 @@ def settings_from_scenario(
     w = tuple(float(x) for x in (default_omega() if omega_rps is None else omega_rps))
     xcgs = [float(x) for x in sch.xcg or (cfg.aircraft.xcg,)]
     out: list[ScheduleSettings] = []
-    for d, xcg in ((d, x) for d in cfg.design for x in xcgs):
+    for di, d, xcg in ((i, d, x) for i, d in enumerate(cfg.design) for x in xcgs):
         out.append(
             ScheduleSettings(
                 vt_fps=tuple(sorted(set(env.vt_fps))),
@@ -157,6 +159,7 @@ def settings_from_scenario(
                 omega_rps=w,
                 nonsquare_rule=sch.nonsquare_rule,
                 controller_dt_s=1.0 / float(cfg.simulation.controller_rate_hz),
+                design_index=di,
             )
         )
     return out
