@@ -419,7 +419,16 @@ def continuous(sys: LinearSystem, method: Literal["zoh", "tustin"] = "zoh") -> L
                 "continuous: an eigenvalue of Ad is on the negative real axis; no real "
                 "continuous system has this zero-order-hold sampling"
             )
-        log = np.real_if_close(scipy.linalg.logm(big), tol=1e6)
+        import warnings
+
+        with warnings.catch_warnings():
+            # scipy warns above an error of ~1e-13; the accuracy is judged here instead
+            warnings.simplefilter("ignore", RuntimeWarning)
+            log = scipy.linalg.logm(big)
+        err = float(np.linalg.norm(scipy.linalg.expm(log) - big, 1) / np.linalg.norm(big, 1))
+        if not np.isfinite(err) or err > 1e-8:
+            raise ValueError(f"continuous: the matrix logarithm is inaccurate (error {err:.3g})")
+        log = np.real_if_close(log, tol=1e6)
         if np.iscomplexobj(log):
             raise ValueError("continuous: the matrix logarithm is not real")
         a, b = log[:n, :n] / dt, log[:n, n:] / dt

@@ -1,0 +1,119 @@
+"""One pipeline: each node is designed once, the schedule check runs on the run's designs, the
+nodes refinement adds join the run and are flown, and the controller the midpoint check analysed
+is the one the flown schedule gives there."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+import flightval.design.recipes as recipes
+from flightval.design.plant import physical_plant
+from flightval.models.session import ModelSession
+from flightval.pipeline.design_stage import design_all
+from flightval.pipeline.progress import RunProgress
+from flightval.pipeline.schedule_stage import gain_schedules
+from flightval.pipeline.simulate_stage import _sim_schedule
+from flightval.pipeline.trim_stage import trim_points
+from flightval.scenario import load_scenario
+from flightval.schedule.check import exact_check
+from flightval.schedule.nodes import trim_and_linearize
+
+SCENARIO = """
+[scenario]
+name = "one_pipeline"
+
+[envelope]
+vt_fps = [400.0, 600.0]
+alt_ft = [0.0]
+
+[[design]]
+recipe = "lateral_ltr"
+
+[schedule]
+enabled = true
+refine = true
+min_spacing_vt_fps = 50.0
+
+[simulation]
+enabled = true
+models = ["casadi"]
+duration_s = 2.0
+"""
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """The stages of a run up to the flown schedule, counting every design made."""
+    folder = tmp_path_factory.mktemp("one_pipeline")
+    path = folder / "one_pipeline.toml"
+    path.write_text(SCENARIO)
+    sc = load_scenario(path)
+    calls: Counter = Counter()
+    real = recipes.design_recipe
+
+    def counted(name, lin, *args, **kwargs):
+        c = lin.trim.condition
+        calls[(name, c.vt_fps, c.alt_ft)] += 1
+        return real(name, lin, *args, **kwargs)
+
+    recipes.design_recipe = counted
+    try:
+        with ModelSession() as session, RunProgress(False) as prog:
+            trimmed = trim_points(sc, ["casadi"], prog, session)
+            designed = design_all(sc, trimmed.points, prog)
+            sched = gain_schedules(sc, trimmed.points, designed.designs, folder, 1, prog, session)
+    finally:
+        recipes.design_recipe = real
+    points = (*trimmed.points, *sched.new_points)
+    designs = {**designed.designs, **sched.new_designs}
+    flown = _sim_schedule(sc, points, designs, 0)
+    return sc, points, designs, sched, flown, calls
+
+
+def test_refinement_adds_nodes_to_the_run(run):
+    _, points, designs, sched, _, _ = run
+    grid = sched.schedules[0]["grid"]
+    assert grid["vt_fps"] == [400.0, 450.0, 500.0, 550.0, 600.0]  # two rounds of midpoints
+    assert [p.refinement for p in points] == [False, False, True, True, True]
+    assert {(0, p.index) for p in points} == set(designs)
+
+
+def test_every_node_is_designed_exactly_once(run):
+    _, points, _, _, _, calls = run
+    assert calls == Counter({("lateral_ltr", p.condition.vt_fps, 0.0): 1 for p in points})
+
+
+def test_the_flown_schedule_is_the_checked_grid_with_the_run_designs(run):
+    _, points, designs, sched, flown, _ = run
+    assert flown is not None
+    assert list(flown.vt_grid_fps) == sched.schedules[0]["grid"]["vt_fps"]
+    by_vt = {p.condition.vt_fps: p for p in points}
+    for vt, ctrl in zip(flown.vt_grid_fps, flown.controllers, strict=True):
+        assert ctrl is designs[(0, by_vt[vt].index)].controller
+
+
+def test_the_midpoint_check_analysed_the_flown_controller(run):
+    sc, points, designs, sched, flown, _ = run
+    pair = sched.schedules[0]["pairs"][0]
+    vt_i, vt_j = pair["i"]["vt_fps"], pair["j"]["vt_fps"]
+    mid = 0.5 * (vt_i + vt_j)
+    from flightval.models import get_model
+    from flightval.schedule.points import node_from_design
+
+    model = get_model("casadi")
+    _, lin_mid, _ = trim_and_linearize(model, mid, 0.0, 0.35, 0.0, None)
+    i = next(p for p in points if p.condition.vt_fps == vt_i)
+    node = node_from_design(model, 0.35, i.lins["casadi"], designs[(0, i.index)])
+    dt_s = 1.0 / sc.config.simulation.controller_rate_hz
+    flown_there = flown.controller_at(mid, 0.0, dt_s)
+    again = exact_check(physical_plant(lin_mid, node.template), flown_there)
+    assert again["max_real"] == pytest.approx(pair["midpoint"]["max_real"], rel=1e-6)
+    assert again["disk_margin"] == pytest.approx(pair["midpoint"]["disk_margin"], rel=1e-6)
+    # and it is not simply either node's own controller
+    own = exact_check(physical_plant(lin_mid, node.template), node.controller)
+    assert not math.isclose(own["max_real"], again["max_real"], rel_tol=1e-9)
+    assert np.isfinite(again["max_real"])
