@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -253,6 +253,38 @@ def simulate_casadi(
     )
 
 
+def _jsbsim_node_points(
+    jsb: JSBSimF16,
+    controller: ControllerSchedule,
+    node_trims: Literal["own"] | tuple[TrimResult, ...],
+) -> list[tuple[TrimResult, np.ndarray]]:
+    """(trim, outputs) of JSBSim at each node of a schedule, read from a session started at
+    the node's trim (as the run's own start point is)."""
+    if isinstance(node_trims, str):
+        if node_trims != "own":
+            raise InputError(f"node_trims {node_trims!r}: allowed 'start', 'own' or trims")
+        trims = tuple(jsb.trim(t.condition) for t in controller.trims)
+    else:
+        trims = tuple(node_trims)
+    if len(trims) != len(controller.trims):
+        raise InputError(
+            f"node_trims: {len(trims)} trims for a schedule of {len(controller.trims)} nodes"
+        )
+    out = []
+    for t in trims:
+        if not t.converged:
+            raise InputError(f"JSBSim trim at a schedule node did not converge: {t.message}")
+        s = jsb.session(t)
+        u = np.asarray(s.trim_controls, float)
+        out.append(
+            (
+                TrimResult(True, t.cost, s.state(), u, t.condition, "jsbsim", t.message),
+                np.asarray(s.outputs(), float),
+            )
+        )
+    return out
+
+
 def simulate_jsbsim(
     jsb: JSBSimF16 | None,
     condition: FlightCondition,
@@ -264,6 +296,7 @@ def simulate_jsbsim(
     seed=0,
     trim: TrimResult | None = None,
     session: ModelSession | None = None,
+    node_trims: Literal["start", "own"] | tuple[TrimResult, ...] = "start",
 ) -> SimResult:
     """Closed-loop run of JSBSim's F-16 from its own trim at ``condition``.
 
@@ -282,6 +315,13 @@ def simulate_jsbsim(
     trim : JSBSim's trim at the condition, if already computed
     session : the session a model created here (``jsb`` None) loads its aircraft from (None:
         a private one)
+    node_trims : the operating points of a schedule's stations (ignored for one controller):
+        'start' (default) JSBSim's start trim at every node (the deviation variables are then
+        taken about the start point and the controller's integrators absorb the trim change
+        along a flight across the envelope); 'own' JSBSim's own trims at the nodes' flight
+        conditions (trimmed here); or those trims, in the order of ``controller.trims``. With
+        node trims the trim measurements, controls and references are blended bilinearly on
+        the current (vt, alt), as in the CasADi loop.
     """
     from flightval.models.jsbsim_f16 import JSBSimF16
 
@@ -296,6 +336,11 @@ def simulate_jsbsim(
     trim = trim or jsb.trim(condition)
     if not trim.converged:
         raise InputError(f"JSBSim trim did not converge: {trim.message}")
+    node_pairs = (
+        _jsbsim_node_points(jsb, controller, node_trims)
+        if isinstance(controller, ControllerSchedule) and node_trims != "start"
+        else None
+    )
     sess = jsb.session(trim)
     x0 = sess.state()
     y0 = sess.outputs()
@@ -303,7 +348,10 @@ def simulate_jsbsim(
     start = TrimResult(True, trim.cost, x0, u0, condition, "jsbsim", trim.message)
     if isinstance(controller, ControllerSchedule):
         st = build_stations(
-            controller, [(start, y0)] * len(controller.trims), cfg.dt_s, cfg.discretisation
+            controller,
+            node_pairs or [(start, y0)] * len(controller.trims),
+            cfg.dt_s,
+            cfg.discretisation,
         )
     else:
         st = build_stations(controller, [(start, y0)], cfg.dt_s, cfg.discretisation)
