@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 import flightval.design.recipes as recipes
+import flightval.schedule.check as schedule_check
+import flightval.schedule.points as schedule_points
 from flightval.design.plant import physical_plant
 from flightval.models.session import ModelSession
 from flightval.pipeline.design_stage import design_all
@@ -60,7 +62,16 @@ def run(tmp_path_factory):
         calls[(name, c.vt_fps, c.alt_ft)] += 1
         return real(name, lin, *args, **kwargs)
 
+    trims: Counter = Counter()
+    real_trim = schedule_check.trim_and_linearize
+
+    def counted_trim(model, vt_fps, alt_ft, *args, **kwargs):
+        trims[(vt_fps, alt_ft)] += 1
+        return real_trim(model, vt_fps, alt_ft, *args, **kwargs)
+
     recipes.design_recipe = counted
+    schedule_check.trim_and_linearize = counted_trim
+    schedule_points.trim_and_linearize = counted_trim
     try:
         with ModelSession() as session, RunProgress(False) as prog:
             trimmed = trim_points(sc, ["casadi"], prog, session)
@@ -68,14 +79,16 @@ def run(tmp_path_factory):
             sched = gain_schedules(sc, trimmed.points, designed.designs, folder, 1, prog, session)
     finally:
         recipes.design_recipe = real
+        schedule_check.trim_and_linearize = real_trim
+        schedule_points.trim_and_linearize = real_trim
     points = (*trimmed.points, *sched.new_points)
     designs = {**designed.designs, **sched.new_designs}
     flown = _sim_schedule(sc, points, designs, 0)
-    return sc, points, designs, sched, flown, calls
+    return sc, points, designs, sched, flown, calls, trims
 
 
 def test_refinement_adds_nodes_to_the_run(run):
-    _, points, designs, sched, _, _ = run
+    _, points, designs, sched, _, _, _ = run
     grid = sched.schedules[0]["grid"]
     assert grid["vt_fps"] == [400.0, 450.0, 500.0, 550.0, 600.0]  # two rounds of midpoints
     assert [p.refinement for p in points] == [False, False, True, True, True]
@@ -83,12 +96,22 @@ def test_refinement_adds_nodes_to_the_run(run):
 
 
 def test_every_node_is_designed_exactly_once(run):
-    _, points, _, _, _, calls = run
+    _, points, _, _, _, calls, _ = run
     assert calls == Counter({("lateral_ltr", p.condition.vt_fps, 0.0): 1 for p in points})
 
 
+def test_the_schedule_trims_each_condition_once_and_never_an_envelope_point(run):
+    """The run's trims are reused at the envelope nodes; a midpoint a pair check trimmed is
+    reused when refinement makes it a node."""
+    _, points, _, _, _, _, trims = run
+    assert trims, "the schedule trimmed no midpoint"
+    assert max(trims.values()) == 1, trims
+    envelope = {(p.condition.vt_fps, p.condition.alt_ft) for p in points if not p.refinement}
+    assert not envelope & set(trims)
+
+
 def test_the_flown_schedule_is_the_checked_grid_with_the_run_designs(run):
-    _, points, designs, sched, flown, _ = run
+    _, points, designs, sched, flown, _, _ = run
     assert flown is not None
     assert list(flown.vt_grid_fps) == sched.schedules[0]["grid"]["vt_fps"]
     by_vt = {p.condition.vt_fps: p for p in points}
@@ -97,7 +120,7 @@ def test_the_flown_schedule_is_the_checked_grid_with_the_run_designs(run):
 
 
 def test_the_midpoint_check_analysed_the_flown_controller(run):
-    sc, points, designs, sched, flown, _ = run
+    sc, points, designs, sched, flown, _, _ = run
     pair = sched.schedules[0]["pairs"][0]
     vt_i, vt_j = pair["i"]["vt_fps"], pair["j"]["vt_fps"]
     mid = 0.5 * (vt_i + vt_j)

@@ -189,6 +189,8 @@ def check_pair(spec: dict) -> dict:
             "alt_ft": mid_alt,
             "trimmed": lin_mid is not None,
             "message": msg,
+            # reused when refinement makes this midpoint a node (each trim made once)
+            "lin": lin_mid,
         }
     }
     # The controller flown at the midpoint: the schedule's blend of the two node controllers

@@ -159,7 +159,7 @@ def scalar_gains(design: Any) -> dict[str, float]:
 
 
 def design_point(
-    model: Any, spec: dict, vt_fps: float, alt_ft: float, warm: Any
+    model: Any, spec: dict, vt_fps: float, alt_ft: float, warm: Any, lin: Any = None
 ) -> tuple[NodeResult, Any]:
     """Trim, linearise and design at one point; returns (node result, TrimResult or None).
 
@@ -169,11 +169,18 @@ def design_point(
     spec : 'recipe', 'params', 'xcg' [fraction cbar], 'gamma_rad' [rad]
     vt_fps, alt_ft : the node [ft/s], [ft]
     warm : TrimResult to start the trim from, or None
+    lin : the node's linearisation when it is already known (a pair check trimmed this
+        midpoint): used as it is, not trimmed again
     """
     from flightval.design.recipes import design_recipe
 
     node: dict[str, Any] = {"vt_fps": float(vt_fps), "alt_ft": float(alt_ft)}
-    trim, lin, msg = trim_and_linearize(model, vt_fps, alt_ft, spec["xcg"], spec["gamma_rad"], warm)
+    if lin is not None:
+        trim, msg = lin.trim, ""
+    else:
+        trim, lin, msg = trim_and_linearize(
+            model, vt_fps, alt_ft, spec["xcg"], spec["gamma_rad"], warm
+        )
     if lin is None:
         return NodeResult(**node, status=NodeStatus.NOT_TRIMMED, message=msg), None
     try:
@@ -260,13 +267,15 @@ def design_batch(spec: dict) -> list[NodeResult]:
     Parameters
     ----------
     spec : dict with 'aircraft', 'recipe', 'params', 'xcg' [fraction cbar], 'gamma_rad' [rad],
-        'points' (list of (vt_fps [ft/s], alt_ft [ft])), 'warm' (plain trim data or None)
+        'points' (list of (vt_fps [ft/s], alt_ft [ft])), 'warm' (plain trim data or None),
+        'lins' (optional: linearisations already made at some of the points, by (vt, alt))
     """
     model = get_cached_model("casadi", spec["aircraft"])
     warm = trim_from_data(spec.get("warm"), "casadi")
+    known = spec.get("lins") or {}
     results = []
     for vt, alt in spec["points"]:
-        res, trim = design_point(model, spec, vt, alt, warm)
+        res, trim = design_point(model, spec, vt, alt, warm, known.get((vt, alt)))
         if trim is not None and trim.converged:
             warm = trim
         results.append(res)

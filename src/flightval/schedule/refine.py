@@ -173,14 +173,19 @@ def round_tasks(
     pending: dict[Future, tuple[str, Any]] = {}
     submitted: set = set()
     n_design = 0
+    # midpoints the pair checks already trimmed and linearised, reused as nodes
+    trimmed_mid = {
+        (r["midpoint"]["vt_fps"], r["midpoint"]["alt_ft"]): r["midpoint"]["lin"]
+        for r in st.pairs.values()
+        if r["midpoint"].get("lin") is not None
+    }
     for vt in vts:
         missing = [(vt, a) for a in alts if (vt, a) not in st.nodes]
         if missing:
             warm = nearest_trim(st.nodes, vt, missing[0][1])
-            pending[pool.submit(design_batch, {**base, "points": missing, "warm": warm})] = (
-                "design",
-                None,
-            )
+            lins = {k: trimmed_mid[k] for k in missing if k in trimmed_mid}
+            spec = {**base, "points": missing, "warm": warm, "lins": lins}
+            pending[pool.submit(design_batch, spec)] = ("design", None)
             n_design += len(missing)
     if n_design:
         say(f"round {rounds}: designing {n_design} points")
