@@ -5,7 +5,9 @@ at 100 Hz, pitch-rate doublets at 5 s and 30 s, moderate Dryden gusts (MIL-F-878
 altitude: sigma 9.4 ft/s, L 1750 ft), the same gust history and seed on both models; CasADi
 plant RK4 at 100 Hz, JSBSim at 100 Hz. Times are the best of several repetitions of the whole
 ``simulate_*`` call (compilation and trim excluded, reported separately). Then Monte Carlo
-throughput (CasADi runs of the same scenario, warm process pool) with 1 and 2 workers.
+throughput (CasADi runs of the same scenario, warm process pool) with 1 and 2 workers: each
+case carries its trim and controller (no trim or design in the workers); the pickled size of a
+case and of a batch is printed.
 
 Run: python benchmarks/bench_sim.py   (last line: RESULT speedup=... casadi_realtime=...)
 """
@@ -14,8 +16,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
 import time
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")
 
@@ -32,7 +36,7 @@ COND = FlightCondition(vt_fps=502.0, alt_ft=10000.0, xcg=0.35)
 COMMANDS = (Doublet("q", 0.05, 5.0, 1.0), Doublet("q", -0.05, 30.0, 1.0))
 
 
-def best_of(fn, n: int) -> tuple[float, float, object]:
+def best_of(fn, n: int) -> tuple[float, float, Any]:
     """Best wall and best CPU (process) time of n calls, and the last result."""
     best, best_cpu, out = float("inf"), float("inf"), None
     for _ in range(n):
@@ -43,10 +47,21 @@ def best_of(fn, n: int) -> tuple[float, float, object]:
     return best, best_cpu, out
 
 
-def mc_throughput(workers: int, cfg: SimConfig, n_cases: int) -> float:
-    cases = make_cases(
-        [COND], pitch_rate_pi(), n_seeds=n_cases, root_seed=1, config=cfg, commands=COMMANDS
+def mc_cases(cfg: SimConfig, n_cases: int, trim) -> list:
+    """Monte Carlo cases of the benchmark scenario, each carrying ``trim``."""
+    return make_cases(
+        [COND],
+        pitch_rate_pi(),
+        n_seeds=n_cases,
+        root_seed=1,
+        config=cfg,
+        commands=COMMANDS,
+        trim=trim,
     )
+
+
+def mc_throughput(workers: int, cfg: SimConfig, n_cases: int, trim) -> float:
+    cases = mc_cases(cfg, n_cases, trim)
     with ProcessPoolExecutor(
         max_workers=workers,
         mp_context=multiprocessing.get_context("spawn"),
@@ -107,8 +122,13 @@ def run(session: ModelSession) -> None:
             f"rms q {r.rms_deviation('q'):.4f} rad/s  rms nz {r.rms_deviation('nz'):.3f} g"
         )
     mc_cfg = cfg
+    one, batch = mc_cases(mc_cfg, 1, trim)[0], mc_cases(mc_cfg, 6, trim)
+    print(
+        f"monte carlo case pickled: {len(pickle.dumps(one))} B (a batch of 6: "
+        f"{len(pickle.dumps(batch))} B; trim and controller pickled once per batch)"
+    )
     for w in (1, 2):
-        rate = mc_throughput(w, mc_cfg, 24)
+        rate = mc_throughput(w, mc_cfg, 24, trim)
         print(f"monte carlo ({DURATION_S:g} s runs, warm pool): {w} worker(s) {rate:.1f} runs/s")
     print(
         f"RESULT speedup={jsb_wall / cas_wall:.1f} casadi_realtime={DURATION_S / cas_wall:.0f} "

@@ -123,14 +123,17 @@ def linear_gust_rms(
         longitudinal (vt, alpha, theta, q), plus (beta, phi, p, r) when the controller measures
         or commands lateral signals
     gust_channels : gust channels acting; default u_w, w_w, q_w, or all six with the lateral
-        states (at a symmetric trim the lateral channels do not reach alpha, q, nz linearly)
+        states (at a symmetric trim the lateral channels do not reach alpha, q, nz linearly),
+        of those the linear model has gust inputs for (``lin.wind_inputs``: JSBSim's
+        linearisation has the translational channels only, as its runs receive)
     signals : states or outputs whose RMS is predicted
     """
     lateral = bool(LATERAL_SIGNALS & set(controller.measurements + controller.commands))
     if states is None:
         states = LONGITUDINAL_CHECK_STATES + (LATERAL_CHECK_STATES if lateral else ())
     if gust_channels is None:
-        gust_channels = lin.wind_inputs if lateral else LONGITUDINAL_GUSTS
+        wanted = lin.wind_inputs if lateral else LONGITUDINAL_GUSTS
+        gust_channels = tuple(g for g in wanted if g in lin.wind_inputs)
     si = [lin.states.index(s) for s in states]
     ns = len(si)
     wi = [lin.wind_inputs.index(g) for g in gust_channels]
@@ -199,8 +202,9 @@ def linear_gust_rms(
     noise = tuple(f"gust_noise{i}" for i in range(ng))
     # the Dryden filter in series (it drives the gust inputs and reads no loop signal): driven
     # by unit white noise with covariance Qd per period
+    fi = [filt.names.index(g) for g in gust_channels]
     shaping = LinearSystem(
-        gad, np.eye(ng), filt.C[wi], np.zeros((len(wi), ng)), (), noise, tuple(gust_channels), T
+        gad, np.eye(ng), filt.C[fi], np.zeros((len(wi), ng)), (), noise, tuple(gust_channels), T
     )
     full = close_loop(loop, shaping).select(inputs=noise)
     # s = [plant+act (n), controller, gust filter (ng)]: P = F P F^T + B Qd B^T

@@ -15,6 +15,7 @@ from typing import Any
 
 from flightval.design.controller import LinearController
 from flightval.models.protocol import AircraftModel
+from flightval.schedule.flown import ControllerSchedule
 from flightval.simulate.commands import Command
 from flightval.simulate.config import SimConfig
 from flightval.trim import FlightCondition, TrimResult
@@ -28,12 +29,19 @@ ControllerFactory = Callable[[AircraftModel, TrimResult], LinearController]
 class MonteCarloCase:
     """One run of a sweep (plain, picklable data).
 
+    A case that carries its ``trim`` and a built controller (a ``LinearController`` or a
+    ``ControllerSchedule``, frozen dataclasses of arrays) flies without trimming or designing
+    in the worker: the run pipeline's cases carry the trim of its trim stage and the
+    controller or schedule its deterministic runs fly. Cases sent in one batch share these
+    objects, and pickle memoises them, so a batch carries each trim and schedule once.
+
     Attributes
     ----------
     case_id : label of the case (kept in its result)
     condition : flight condition (its xcg is the plant's centre of gravity)
-    controller : a LinearController, or a picklable callable ``(model, trim) -> LinearController``
-        (a module-level function, e.g. a design recipe), called in the worker
+    controller : a LinearController or ControllerSchedule, flown as given; or a picklable
+        callable ``(model, trim) -> LinearController`` (a module-level function, e.g. a design
+        recipe), called in the worker (on the CasADi model's trim for a JSBSim case)
     seed : the run seed: int or ``numpy.random.SeedSequence`` (gust and noise are spawned from it)
     model : 'casadi' or 'jsbsim'
     overrides : CasADi model constant overrides (e.g. {'mass_slug': 670.0})
@@ -42,11 +50,17 @@ class MonteCarloCase:
     config : simulation settings
     log_path : write the run's MCAP log here (None: no log, the record only)
     log_metadata : MCAP metadata records of that log ({name: {key: str}})
+    trim : the case model's trim at ``condition`` (``TrimResult.model`` equal to ``model``, and
+        of the model with ``overrides``), flown from as given; None: trimmed in the worker,
+        once per worker, model and condition (the worker session's ``trim``). A JSBSim run
+        still initialises its FDM by JSBSim's own trim at the condition
+        (``JSBSimF16.session``), as the deterministic runs do.
+    aircraft : bundled aircraft name or aircraft folder of the model (as ``ModelSession.model``)
     """
 
     case_id: str
     condition: FlightCondition
-    controller: LinearController | ControllerFactory
+    controller: LinearController | ControllerSchedule | ControllerFactory
     seed: object = 0
     model: str = "casadi"
     overrides: dict = field(default_factory=dict)
@@ -55,6 +69,15 @@ class MonteCarloCase:
     config: SimConfig = field(default_factory=SimConfig)
     log_path: str | None = None
     log_metadata: dict = field(default_factory=dict)
+    trim: TrimResult | None = None
+    aircraft: str = "f16"
+
+    def __post_init__(self) -> None:
+        if self.trim is not None and self.trim.model != self.model:
+            raise ValueError(
+                f"Monte Carlo case {self.case_id!r}: a {self.trim.model!r} trim for a "
+                f"{self.model!r} run"
+            )
 
 
 @dataclass(frozen=True)

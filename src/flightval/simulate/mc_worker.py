@@ -15,10 +15,10 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from flightval.abort import RunAborted, abort_requested, install_worker_handlers, worker_busy
-from flightval.conventions import STATE_INDEX
 from flightval.design.controller import LinearController
 from flightval.models.protocol import AircraftModel
 from flightval.models.session import ModelSession, set_worker_session, worker_session
+from flightval.schedule.flown import ControllerSchedule
 from flightval.simulate.mc_records import MonteCarloCase, MonteCarloRecord
 from flightval.simulate.result import SimResult
 from flightval.trim import FlightCondition, TrimResult
@@ -28,26 +28,38 @@ if TYPE_CHECKING:
     from flightval.models.casadi_f16 import CasadiF16
     from flightval.models.jsbsim_f16 import JSBSimF16
 
-_VT, _ALT = STATE_INDEX["vt"], STATE_INDEX["alt"]
+
+def _casadi_model(session: ModelSession, case: MonteCarloCase) -> CasadiF16:
+    return session.model("casadi", case.aircraft, **case.overrides)
 
 
-def _casadi_model(session: ModelSession, overrides: dict) -> CasadiF16:
-    return session.model("casadi", **overrides)
-
-
-def _jsbsim_model(session: ModelSession, dt_s: float) -> JSBSimF16:
-    return session.model("jsbsim", dt_s=dt_s)
+def _jsbsim_model(session: ModelSession, case: MonteCarloCase) -> JSBSimF16:
+    return session.model("jsbsim", case.aircraft, dt_s=case.config.jsbsim_step_s)
 
 
 def _trim(
     session: ModelSession, model: AircraftModel, overrides: dict, condition: FlightCondition
 ) -> TrimResult:
+    """The model's trim at ``condition``, computed once per worker session."""
     return session.trim(model, condition, (model.name, tuple(sorted(overrides.items()))))
 
 
-def _controller(case: MonteCarloCase, model: AircraftModel, trim: TrimResult) -> LinearController:
+def _case_trim(session: ModelSession, case: MonteCarloCase, model: AircraftModel) -> TrimResult:
+    """The trim a case flies from: the one it carries, else the worker session's."""
+    return (
+        case.trim
+        if case.trim is not None
+        else _trim(session, model, case.overrides, case.condition)
+    )
+
+
+def _controller(
+    case: MonteCarloCase, model: AircraftModel, trim: TrimResult
+) -> LinearController | ControllerSchedule:
+    """The controller a case flies: its own (a controller or a schedule), else designed by its
+    factory on ``model`` at ``trim``."""
     c = case.controller
-    return c if isinstance(c, LinearController) else c(model, trim)
+    return c if isinstance(c, (LinearController, ControllerSchedule)) else c(model, trim)
 
 
 def _summary(res: SimResult, case: MonteCarloCase, log_path: str | None) -> MonteCarloRecord:
@@ -89,14 +101,14 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
         intensity = case.turbulence if isinstance(case.turbulence, str) else None
         res: SimResult
         if case.model == "casadi":
-            model = _casadi_model(session, case.overrides)
-            trim = _trim(session, model, case.overrides, cond)
+            model = _casadi_model(session, case)
+            trim = _case_trim(session, case, model)
             if not trim.converged:
                 raise RuntimeError(f"trim did not converge: {trim.message}")
             ctrl = _controller(case, model, trim)
             gust = None
             if case.turbulence is not None:
-                gust = make_gust(trim.x[_VT], trim.x[_ALT], cfg, case.seed, intensity, params)
+                gust = make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
             res = simulate_casadi(
                 model,
                 trim,
@@ -110,24 +122,24 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
         elif case.model == "jsbsim":
             if case.overrides:
                 raise ValueError("constant overrides apply to the CasADi model only")
-            jsb = _jsbsim_model(session, cfg.jsbsim_step_s)
-            trim = _trim(session, jsb, {}, cond)
+            jsb = _jsbsim_model(session, case)
+            trim = _case_trim(session, case, jsb)
             if not trim.converged:
                 raise RuntimeError(f"JSBSim trim did not converge: {trim.message}")
-            design = case.controller
-            if isinstance(design, LinearController):
-                ctrl = design
+            given = case.controller
+            if isinstance(given, (LinearController, ControllerSchedule)):
+                jctrl: LinearController | ControllerSchedule = given
             else:
                 # designed on the CasADi model at the same condition, flown on JSBSim
-                cas = _casadi_model(session, {})
-                ctrl = design(cas, _trim(session, cas, {}, cond))
+                cas = session.model("casadi", case.aircraft)
+                jctrl = given(cas, _trim(session, cas, {}, cond))
             gust = None
             if case.turbulence is not None:
                 gust = make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
             res = simulate_jsbsim(
                 jsb,
                 cond,
-                ctrl,
+                jctrl,
                 cfg,
                 commands=case.commands,
                 gust=gust,
