@@ -140,3 +140,29 @@ def test_the_midpoint_check_analysed_the_flown_controller(run):
     own = exact_check(physical_plant(lin_mid, node.template), node.controller)
     assert not math.isclose(own["max_real"], again["max_real"], rel_tol=1e-9)
     assert np.isfinite(again["max_real"])
+
+
+def test_flown_schedules_share_one_grid(tmp_path):
+    """A line one recipe's refinement adds is designed and checked for every flown recipe, so
+    both designs fly one schedule over the common grid."""
+    path = tmp_path / "two.toml"
+    path.write_text(
+        SCENARIO.replace(
+            'recipe = "lateral_ltr"',
+            'recipe = "pitch_rate_cas"\n\n[[design]]\nrecipe = "lateral_ltr"',
+        )
+    )
+    sc = load_scenario(path)
+    with ModelSession() as session, RunProgress(False) as prog:
+        trimmed = trim_points(sc, ["casadi"], prog, session)
+        designed = design_all(sc, trimmed.points, prog)
+        sched = gain_schedules(sc, trimmed.points, designed.designs, tmp_path, 1, prog, session)
+    grids = [s["grid"]["vt_fps"] for s in sched.schedules]
+    assert grids[0] == grids[1] == [400.0, 450.0, 500.0, 550.0, 600.0]
+    assert [v.passed for v in sched.verdicts if v.name.startswith("schedule_pairs")] == [True, True]
+    points = (*trimmed.points, *sched.new_points)
+    designs = {**designed.designs, **sched.new_designs}
+    assert {(d, p.index) for d in (0, 1) for p in points} == set(designs)
+    flown = _sim_schedule(sc, points, designs, 0)
+    assert flown is not None and list(flown.vt_grid_fps) == grids[0]
+    assert set(flown.structure.commands) == {"elevator", "aileron", "rudder"}

@@ -23,8 +23,13 @@ from flightval.pipeline.results import PointRun, ScheduleStage
 from flightval.requirements.policy import apply_policy
 from flightval.requirements.verdict import RequirementVerdict
 from flightval.scenario import Scenario
+from flightval.schedule.records import ScheduleResult
 
-__all__ = ["gain_schedules"]
+__all__ = ["MAX_GRID_PASSES", "gain_schedules"]
+
+#: Re-checks of the flown schedules on their common grid, at most (each adds the grid lines
+#: another recipe's refinement found necessary).
+MAX_GRID_PASSES = 3
 
 
 def _known_nodes(
@@ -65,7 +70,6 @@ def gain_schedules(
     from flightval.requirements.verdict import judge
     from flightval.schedule.run import run_schedule, scheduled_settings
 
-    out: list[dict] = []
     verdicts: list[RequirementVerdict] = []
     failures: list[str] = []
     new_points: list[PointRun] = []
@@ -73,32 +77,73 @@ def gain_schedules(
     by_key = {(p.condition.vt_fps, p.condition.alt_ft): p for p in points}
     settings = requirement_settings(sc)
     chosen = scheduled_settings(sc)
+    xcg = sc.config.aircraft.xcg
+    flown = {k for k, s in enumerate(chosen) if s.xcg == xcg and s.design_index >= 0}
+    grid_vt = sorted({float(v) for v in sc.config.envelope.vt_fps})
+    grid_alt = sorted({float(a) for a in sc.config.envelope.alt_ft})
+    results: dict[int, ScheduleResult] = {}
     step = prog.stage("gain-schedule check", len(chosen))
+
+    def check(k: int) -> None:
+        s = chosen[k]
+        known: dict = {}
+        lins: dict = {}
+        if k in flown:
+            # the flown schedules share one grid: a line one recipe's refinement added is
+            # designed and checked for every flown recipe (its trims reused)
+            s = replace(s, vt_fps=tuple(grid_vt), alt_ft=tuple(grid_alt))
+            every = {**designs, **new_designs}
+            known = _known_nodes(sc, s.design_index, [*points, *new_points], every, session)
+            lins = {key: p.lins["casadi"] for key, p in by_key.items() if p.trimmed}
+        res = run_schedule(
+            s,
+            workers=workers,
+            out_dir=run_dir / "schedule" / s.name,
+            known_nodes=known,
+            known_lins=lins,
+        )
+        results[k] = res
+        if k not in flown:
+            return
+        for node in res.nodes:
+            if node.key in known or node.design is None or node.lin is None:
+                continue
+            p = by_key.get(node.key)
+            if p is None:
+                p = PointRun(
+                    index=len(points) + len(new_points),
+                    label=point_label(*node.key),
+                    condition=node.lin.trim.condition,
+                    trims={"casadi": node.lin.trim},
+                    lins={"casadi": node.lin},
+                    refinement=True,
+                )
+                by_key[node.key] = p
+                new_points.append(p)
+            new_designs[(s.design_index, p.index)] = node.design
+
+    out: list[dict] = []
     with keep_failures(failures):
-        for s in chosen:
-            flown_cg = s.xcg == sc.config.aircraft.xcg and s.design_index >= 0
-            known = _known_nodes(sc, s.design_index, points, designs, session) if flown_cg else {}
-            res = run_schedule(
-                s, workers=workers, out_dir=run_dir / "schedule" / s.name, known_nodes=known
-            )
-            if flown_cg:
-                for node in res.nodes:
-                    if node.key in known or node.design is None or node.lin is None:
-                        continue
-                    p = by_key.get(node.key)
-                    if p is None:
-                        p = PointRun(
-                            index=len(points) + len(new_points),
-                            label=point_label(*node.key),
-                            condition=node.lin.trim.condition,
-                            trims={"casadi": node.lin.trim},
-                            lins={"casadi": node.lin},
-                            refinement=True,
-                        )
-                        by_key[node.key] = p
-                        new_points.append(p)
-                    new_designs[(s.design_index, p.index)] = node.design
-            d = res.to_dict()
+        for k in range(len(chosen)):
+            check(k)
+            step()
+        for _ in range(MAX_GRID_PASSES):
+            grids = {k: results[k].schedule for k in flown}
+            union_vt = sorted({float(v) for g in grids.values() for v in g.vt_fps})
+            union_alt = sorted({float(a) for g in grids.values() for a in g.alt_ft})
+            behind = [
+                k
+                for k, g in grids.items()
+                if [float(v) for v in g.vt_fps] != union_vt
+                or [float(a) for a in g.alt_ft] != union_alt
+            ]
+            if not behind:
+                break
+            grid_vt, grid_alt = union_vt, union_alt
+            for k in behind:
+                check(k)
+        for k, s in enumerate(chosen):
+            d = results[k].to_dict()
             out.append(d)
             margins = [p["worst_margin_db"] for p in d["pairs"] if p["worst_margin_db"] is not None]
             unresolved = "; ".join(d["unresolved"])
@@ -108,19 +153,51 @@ def gain_schedules(
                 0.0,
                 ">=",
                 "dB",
-                f"gain schedule of {s.recipe}: every neighbour pair's plant variation (first "
-                f"order and exact) inside the robustness bound of each design, worst margin "
-                f">= 0 dB ({d['n_pairs'] - d['n_pairs_failed']} of {d['n_pairs']} pairs pass)",
+                f"gain schedule of {s.recipe}: every plant between neighbouring nodes stable "
+                "with each node's controller (σ bound σ_max(T_i) < 1/m, or the segment test "
+                "ρ(T_i Δ) < 1, for first-order and exact ΔG), exact neighbour and midpoint loops "
+                f"stable; worst margin >= 0 dB ({d['n_pairs'] - d['n_pairs_failed']} of "
+                f"{d['n_pairs']} pairs pass)",
                 "Stevens & Lewis, Aircraft Control and Simulation, parameter-variation bound "
-                "(ΔA/ΔB/ΔC between schedule points)",
+                "(ΔA/ΔB/ΔC between schedule points); generalised Nyquist segment test",
                 note=f"unresolved: {unresolved}" if unresolved else "",
                 details={"n_pairs": d["n_pairs"], "n_pairs_failed": d["n_pairs_failed"]},
             )
-            v = apply_policy(replace(v, passed=bool(d["passed"])), settings)
-            verdicts.append(v)
-            if v.fails_run:
-                failures.append(v.summary())
-            step()
+            pairs_ok = (bool(d["note"]) and d["passed"]) or (
+                d["n_points"] > 0
+                and d["n_points_designed"] == d["n_points"]
+                and d["n_pairs_failed"] == 0
+                and not d["unresolved"]
+            )
+            v = apply_policy(replace(v, passed=bool(pairs_ok)), settings)
+            mf = [p for p in d["points"] if p.get("model_form") is not None]
+            mf_failed = [p for p in mf if p["model_form"].get("passed") is False]
+            more = [v]
+            if mf:
+                more.append(
+                    apply_policy(
+                        judge(
+                            f"model_form_schedule_{s.recipe}",
+                            float(len(mf_failed)),
+                            0.0,
+                            "<=",
+                            "nodes",
+                            f"gain schedule of {s.recipe}: at every node the JSBSim plant inside "
+                            "the robustness bound of the node's controller (CasADi vs JSBSim "
+                            "model form)",
+                            "scenario [bounds] model_form",
+                            note=", ".join(
+                                f"{p['vt_fps']:g} ft/s {p['alt_ft']:g} ft" for p in mf_failed
+                            ),
+                            details={"n_nodes": len(mf), "n_failed": len(mf_failed)},
+                        ),
+                        settings,
+                    )
+                )
+            for w in more:
+                verdicts.append(w)
+                if w.fails_run:
+                    failures.append(w.summary())
     return ScheduleStage(
         tuple(out), tuple(verdicts), tuple(failures), tuple(new_points), new_designs
     )

@@ -36,6 +36,10 @@ def pair_checks(a: Node, b: Node, ax: str, res: dict, nonsquare_rule: str) -> li
                 note=bd["note"],
                 first_order=_verdict(bd["first_order"]),
                 exact=_verdict(bd["exact"]),
+                segment_first_order=(
+                    _verdict(bd["segment_first_order"]) if "segment_first_order" in bd else None
+                ),
+                segment_exact=_verdict(bd["segment_exact"]) if "segment_exact" in bd else None,
                 neighbour=d["exact_neighbour"],
                 midpoint=d["exact_midpoint"],
                 midpoint_message=res["midpoint"]["message"],

@@ -85,6 +85,45 @@ def loop_responses(plant: LinearSystem, ctrl: LinearController, omega_rps: np.nd
     }
 
 
+def segment_checks(lq: Any, g_i: np.ndarray, pv: Any, omega_rps: np.ndarray) -> dict:
+    """Spectral-radius test of the plant segment between two nodes, ρ(T_i Δ(jω)) < 1.
+
+    With ``Δ = ΔG G_i^-1`` the plants ``G_t = (I + t Δ) G_i``, t in [0, 1], close with
+    controller i as ``det(I + G_t K_i) = det(I + t Δ T_i) det(I + G_i K_i)``; a closed-loop pole
+    can reach the imaginary axis along the segment only where ``-1/t`` is an eigenvalue of
+    ``Δ T_i``, so ``ρ(T_i Δ) < 1`` at every frequency keeps every plant of the segment stable
+    (generalised Nyquist; the same assumptions as the σ bound: Δ stable, i.e. G_i minimum phase
+    and both plants stable). Since ``ρ(T Δ) <= σ_max(T) σ_max(Δ)`` it is never more
+    conservative than the σ bound, and much less for an ill-conditioned plant, where the σ
+    bound takes the worst direction of Δ against the worst direction of T (Skogestad &
+    Postlethwaite, Multivariable Feedback Control, 2nd ed., sec. 8.5 and 8.10).
+
+    Returns
+    -------
+    dict with 'segment_first_order' and 'segment_exact' (BoundCheck data, margin
+    -20 log10 ρ [dB]) for the first-order and the exact ΔG
+    """
+    from flightval.analysis.verdict import compare
+
+    g_inv = np.linalg.inv(g_i)
+    out = {}
+    for key, dg, what in (
+        ("first_order", pv.delta_g_first_order, "first-order ΔG"),
+        ("exact", pv.delta_g_exact, "exact G_j - G_i"),
+    ):
+        rho = np.max(np.abs(np.linalg.eigvals(lq.T @ (dg @ g_inv))), axis=1)
+        out[f"segment_{key}"] = compare(
+            f"parameter_variation_segment_{key}",
+            omega_rps,
+            rho,
+            1.0,
+            "upper",
+            f"spectral radius rho(T_i ΔG G_i^-1) < 1, {what}: every plant between the nodes "
+            "stable with controller i",
+        )
+    return out
+
+
 def _verdict_data(v) -> dict:
     """A BoundCheck as plain data (non-finite numbers kept; rebuilt with ``BoundCheck(**d)``)."""
     return dataclasses.asdict(v)
@@ -118,6 +157,7 @@ def bound_check(
         lq = loops["loop"]
         out["first_order"] = robust_stability_check(lq, pv.m_first_order, "first-order ΔG G_i^-1")
         out["exact"] = robust_stability_check(lq, pv.m_exact, "exact (G_j - G_i) G_i^-1")
+        out.update(segment_checks(lq, loops["G"], pv, w))
     except SingularPlantError as exc:
         out["kind"] = "additive"
         out["note"] = str(exc)
@@ -134,8 +174,9 @@ def bound_check(
                     "upper",
                     f"sigma_max(K_i S_i) < 1/sigma_max(ΔG), {what} (additive small gain)",
                 )
-    for key in ("first_order", "exact"):
-        out[key] = _verdict_data(out[key])
+    for key in ("first_order", "exact", "segment_first_order", "segment_exact"):
+        if key in out:
+            out[key] = _verdict_data(out[key])
     return out
 
 

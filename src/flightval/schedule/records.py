@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -89,8 +90,10 @@ class PairCheck:
     axis : 'vt' or 'alt' (the axis along which they are neighbours)
     kind : 'multiplicative' (σ_max(T_i) < 1/m_ij) or 'additive' (fallback, non-square/singular)
     note : why the fallback was used, or ''
-    first_order, exact : bound verdicts (``flightval.analysis.verdict.BoundCheck``) with ΔG to
-        first order and exact
+    first_order, exact : σ-bound verdicts (``flightval.analysis.verdict.BoundCheck``) with ΔG
+        to first order and exact
+    segment_first_order, segment_exact : the segment test ρ(T_i Δ) < 1 for the same ΔG
+        (:func:`flightval.schedule.check.segment_checks`; None for the additive kind)
     neighbour, midpoint : exact checks {'stable', 'max_real', 'disk_margin', 'gain_margin_db',
         'phase_margin_deg'}; midpoint None when it could not be trimmed
     passed : the verdict (exact checks stable, and for the multiplicative kind both bounds)
@@ -112,11 +115,27 @@ class PairCheck:
     sigma_q: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     m_first_order: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     m_exact: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    segment_first_order: BoundCheck | None = None
+    segment_exact: BoundCheck | None = None
+
+    @property
+    def sigma_margin_db(self) -> float:
+        """The smaller of the first-order and exact-ΔG σ-bound margins [dB]."""
+        return min(self.first_order.worst_margin_db, self.exact.worst_margin_db)
+
+    @property
+    def segment_margin_db(self) -> float:
+        """The smaller of the first-order and exact-ΔG segment-test margins, -20 log10 ρ [dB]
+        (-inf when not computed)."""
+        if self.segment_first_order is None or self.segment_exact is None:
+            return -math.inf
+        return min(self.segment_first_order.worst_margin_db, self.segment_exact.worst_margin_db)
 
     @property
     def worst_margin_db(self) -> float:
-        """The smaller of the first-order and exact-ΔG bound margins [dB]."""
-        return min(self.first_order.worst_margin_db, self.exact.worst_margin_db)
+        """Margin of the pair's bound [dB]: the better of the two sufficient conditions (σ
+        bound, segment test), each taken at its worse ΔG (first order or exact)."""
+        return max(self.sigma_margin_db, self.segment_margin_db)
 
     def to_dict(self) -> dict:
         """Kept: nodes as {vt_fps, alt_ft}, curves left out, worst margin added."""
@@ -132,6 +151,12 @@ class PairCheck:
             "note": self.note,
             "first_order": self.first_order.to_dict(),
             "exact": self.exact.to_dict(),
+            "segment_first_order": (
+                None if self.segment_first_order is None else self.segment_first_order.to_dict()
+            ),
+            "segment_exact": None if self.segment_exact is None else self.segment_exact.to_dict(),
+            "sigma_margin_db": self.sigma_margin_db,
+            "segment_margin_db": self.segment_margin_db,
             "neighbour": strip(self.neighbour),
             "midpoint": strip(self.midpoint),
             "midpoint_message": self.midpoint_message,

@@ -119,14 +119,22 @@ def nearest_trim(nodes: dict[Node, NodeResult], vt: float, alt: float) -> dict |
 
 def direction_passed(res: dict, nonsquare_rule: str) -> bool:
     """Verdict of one direction of a pair check: exact closed loops stable, and the bounds
-    (for the multiplicative kind, or every kind with ``nonsquare_rule`` 'additive')."""
+    (for the multiplicative kind, or every kind with ``nonsquare_rule`` 'additive').
+
+    The multiplicative kind passes with either sufficient condition, first-order and exact ΔG
+    alike: the σ bound σ_max(T_i) < 1/m, or the segment test ρ(T_i Δ) < 1
+    (:func:`flightval.schedule.check.segment_checks`)."""
     exact_ok = res["exact_neighbour"]["stable"] and (
         res["exact_midpoint"] is None or res["exact_midpoint"]["stable"]
     )
     b = res["bound"]
     if b["kind"] != "multiplicative" and nonsquare_rule == "exact":
         return bool(exact_ok)
-    return bool(exact_ok and b["first_order"]["passed"] and b["exact"]["passed"])
+    sigma_ok = b["first_order"]["passed"] and b["exact"]["passed"]
+    segment_ok = "segment_exact" in b and (
+        b["segment_first_order"]["passed"] and b["segment_exact"]["passed"]
+    )
+    return bool(exact_ok and (sigma_ok or segment_ok))
 
 
 def pair_passed(res: dict, nonsquare_rule: str) -> bool:
@@ -163,6 +171,7 @@ def round_tasks(
     st: GridState,
     rounds: int,
     say: Callable[[str], None],
+    lins: Mapping[Node, Any] | None = None,
 ) -> None:
     """Design the nodes of the grid not designed yet (one task per VT column, warm-started along
     it); check each node against JSBSim (when asked) and each adjacent pair as soon as its nodes
@@ -174,11 +183,14 @@ def round_tasks(
     submitted: set = set()
     n_design = 0
     # midpoints the pair checks already trimmed and linearised, reused as nodes
-    trimmed_mid = {
-        (r["midpoint"]["vt_fps"], r["midpoint"]["alt_ft"]): r["midpoint"]["lin"]
-        for r in st.pairs.values()
-        if r["midpoint"].get("lin") is not None
-    }
+    trimmed_mid = dict(lins or {})
+    trimmed_mid.update(
+        {
+            (r["midpoint"]["vt_fps"], r["midpoint"]["alt_ft"]): r["midpoint"]["lin"]
+            for r in st.pairs.values()
+            if r["midpoint"].get("lin") is not None
+        }
+    )
     for vt in vts:
         missing = [(vt, a) for a in alts if (vt, a) not in st.nodes]
         if missing:
@@ -235,6 +247,7 @@ def refine_grid(
     pool: Any,
     say: Callable[[str], None],
     known: Mapping[Node, NodeResult] | None = None,
+    lins: Mapping[Node, Any] | None = None,
 ) -> Refined:
     """Run rounds of :func:`round_tasks` and midpoint refinement (module docstring).
 
@@ -245,18 +258,21 @@ def refine_grid(
     say : called with one-line progress messages
     known : nodes already designed (e.g. the run's own designs at the envelope points): used as
         they are, never designed again
+    lins : linearisations already made at some nodes (e.g. by another recipe's refinement):
+        a node designed here uses them instead of trimming again
     """
     vts = sorted(float(v) for v in s.vt_fps)
     alts = sorted(float(a) for a in s.alt_ft)
     given = dict(known or {})
     state = GridState(nodes=given, node_round=dict.fromkeys(given, 0), pairs={}, model_form={})
+    made = dict(lins or {})
     pairs = state.pairs
     unresolved: list[str] = []
     rounds = 0
     while True:
         # 1-2. design the new nodes, check nodes against JSBSim and adjacent pairs
         adjacent = adjacent_pairs(vts, alts)
-        round_tasks(pool, s, vts, alts, state, rounds, say)
+        round_tasks(pool, s, vts, alts, state, rounds, say, made)
         # 3. refine where a current pair fails
         failing_vt: set[int] = set()
         failing_alt: set[int] = set()

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from pathlib import Path
+from typing import Any
 
 from flightval.design.recipes import validate_recipe
 from flightval.errors import InputError
@@ -66,6 +67,7 @@ def run_schedule(
     out_dir: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
     known_nodes: Mapping[tuple[float, float], NodeResult] | None = None,
+    known_lins: Mapping[tuple[float, float], Any] | None = None,
 ) -> ScheduleResult:
     """Design, check and refine a gain schedule (module docstring).
 
@@ -79,6 +81,8 @@ def run_schedule(
     progress : called with one-line progress messages
     known_nodes : nodes already designed, by (vt_fps, alt_ft): checked as they are, not
         designed again (``flightval run`` passes its own designs at the envelope points)
+    known_lins : CasADi linearisations already made, by (vt_fps, alt_ft): a node designed here
+        uses them instead of trimming again
 
     Returns
     -------
@@ -94,7 +98,8 @@ def run_schedule(
         executor = own = make_executor(workers, settings.aircraft, models)
     pool: Executor | Serial = executor if executor is not None else Serial()
     try:
-        return assemble(settings, refine_grid(settings, pool, say, known_nodes), out_dir)
+        refined = refine_grid(settings, pool, say, known_nodes, known_lins)
+        return assemble(settings, refined, out_dir)
     finally:
         if own is not None:
             own.shutdown(wait=True, cancel_futures=True)
