@@ -259,13 +259,15 @@ def identify_flying_modes(
     Each mode is the pole set with the largest participation of its airframe states, taken in
     this order from the poles not yet used: short period (alpha+q), phugoid (vt+theta), Dutch
     roll (beta+r), each a complex pair or two real poles (mean over the two); roll (p) and
-    spiral (phi), each a real pole. Participation factors are ``|w_ki v_ki|`` of the left and
-    right eigenvectors over their sum for all the states of the closed loop (unit-free;
-    Perez-Arriaga, Verghese & Schweppe 1982), as in :func:`flightval.linearize.identify_modes`,
-    whose names are reported in each ``how`` for comparison. Unlike ``identify_modes``, which
-    first assigns every pole to the group of states (longitudinal, lateral, actuator, other)
-    with the largest participation, the competition here is over every pole of the closed loop:
-    a short period whose eigenvector is mostly in filter or controller states is still found.
+    spiral (phi), each a real pole; two real poles form a mode only when each of them has a
+    participation of at least ``min_participation`` in its states. Participation factors are
+    ``|w_ki v_ki|`` of the left and right eigenvectors over their sum for all the states of the
+    closed loop (unit-free; Perez-Arriaga, Verghese & Schweppe 1982), as in
+    :func:`flightval.linearize.identify_modes`, whose names are reported in each ``how`` for
+    comparison. Unlike ``identify_modes``, which first assigns every pole to the group of states
+    (longitudinal, lateral, actuator, other) with the largest participation, the competition
+    here is over every pole of the closed loop: a short period whose eigenvector is mostly in
+    filter or controller states is still found.
 
     Two real poles are described by the equivalent second order (s - λ1)(s - λ2) =
     s² + 2ζωn s + ωn²; an overdamped phugoid (two stable real poles) is reported with ζ = 1 and
@@ -312,6 +314,13 @@ def identify_flying_modes(
     ) -> FlyingMode:
         label = _label(states, present)
         free = [s for s in sets if not used.intersection(s)]
+        # two real poles make one mode only if each belongs to its states (a strong pole must
+        # not carry an unrelated one, e.g. the roll pole paired with the altitude integrator)
+        free = [
+            s
+            for s in free
+            if len(s) == 1 or min(part.score([i], states) for i in s) >= min_participation
+        ]
         if not free:
             return _missing(mode, f"no pole left for the {mode} (the other modes took them)")
         best = max(
