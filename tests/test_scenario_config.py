@@ -76,7 +76,7 @@ def test_literal_fields_carry_exactly_the_schema_choices():
         assert get_origin(hint) is Literal, dotted
         assert get_args(hint) == tuple(key.choices), dotted
         seen += 1
-    assert seen == 12
+    assert seen == 13
     assert get_args(ModelName) == tuple(MODEL_BACKENDS)
 
 
@@ -91,9 +91,9 @@ def test_config_equals_the_validated_data(path):
     assert sc.to_dict() == {"path": str(path), **sc.data}
     for dotted, key, _ in PAIRS:
         if isinstance(key, Key) and "[]" not in dotted:
-            table, name = dotted.split(".")
-            value = getattr(getattr(cfg, table), name)
-            expected = sc[table][name]
+            value, expected = cfg, sc.data
+            for part in dotted.split("."):  # tables, sub-tables, the key
+                value, expected = getattr(value, part), expected[part]
             assert (list(value) if isinstance(value, tuple) else value) == expected, dotted
     assert [d.recipe for d in cfg.design] == [d["recipe"] for d in sc["design"]]
     for d, raw in zip(cfg.design, sc["design"], strict=True):

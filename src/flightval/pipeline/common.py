@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from flightval.design.controller import LinearController, combine_controllers
+from flightval.linearize import Linearization
 from flightval.requirements.policy import RequirementSettings
 from flightval.scenario import Scenario
 from flightval.scenario.config import SimulationConfig, to_plain
@@ -17,6 +18,8 @@ __all__ = [
     "command_clash",
     "flown_designs",
     "gust_parameters",
+    "outer_loops",
+    "outer_references",
     "point_label",
     "requirement_settings",
     "scenario_commands",
@@ -58,8 +61,9 @@ def scenario_commands(sc: Scenario) -> list:
             out.append(cmd.BankToBank(sig, amp, c.start_s, c.width_s))
         elif kind == "transition":
             end = c.start_s + c.width_s
-            # rounded corners of width_s / 6 each (scenario.choices.CommandKind)
-            out.append(cmd.Transition(sig, amp, c.start_s, end, c.width_s / 6.0))
+            # rounded corners of blend_s each (0: width_s / 6; simulation.command[].blend_s)
+            blend = c.blend_s or c.width_s / 6.0
+            out.append(cmd.Transition(sig, amp, c.start_s, end, blend))
     return out
 
 
@@ -92,18 +96,55 @@ def sim_controller(
     designs: Mapping[tuple[int, int], Any],
     point_index: int,
     node_index: int | None = None,
+    outer_lins: Mapping[int, Linearization] | None = None,
 ) -> LinearController:
     """The controllers flown at a point, side by side.
 
     With ``node_index``, scheduled designs take the controller of that grid node and the
     others keep the point's own (the blend of a schedule then only moves the scheduled ones).
+    With ``outer_lins`` (point index -> its CasADi linearisation) and
+    ``simulation.autopilot.enabled``, the controller with a 'q' reference gets the outer loops
+    of :func:`outer_loops`, their gains from the linearisation of the point its controller
+    was designed at.
     """
     ctrls = []
     for di in flown_designs(sc):
         scheduled = sc.config.design[di].scheduled and node_index is not None
         node = node_index if scheduled and node_index is not None else point_index
-        ctrls.append(designs[(di, node)].controller)
+        c = designs[(di, node)].controller
+        if outer_lins is not None and "q" in c.references:
+            c = outer_loops(sc, c, outer_lins[node])
+        ctrls.append(c)
     return combine_controllers(ctrls)
+
+
+def outer_loops(sc: Scenario, controller: LinearController, lin: Linearization) -> LinearController:
+    """``controller`` (a 'q' reference) with the flight-path / altitude hold and autothrottle of
+    ``[simulation.autopilot]`` composed (``flightval.design.autopilot``), the gains from ``lin``;
+    the controller unchanged when the autopilot is not enabled."""
+    from flightval.design.autopilot import autopilot_gains, with_autopilot
+
+    ap = sc.config.simulation.autopilot
+    if not ap.enabled:
+        return controller
+    gains = autopilot_gains(
+        lin,
+        gamma_bandwidth=ap.gamma_bandwidth,
+        altitude_separation=ap.altitude_separation,
+        speed_bandwidth_rps=ap.speed_bandwidth_rps,
+        altitude_hold=ap.altitude_hold,
+        autothrottle=ap.autothrottle,
+    )
+    return with_autopilot(controller, gains)
+
+
+def outer_references(sc: Scenario) -> tuple[str, ...]:
+    """The command channels ``[simulation.autopilot]`` adds: 'alt' with the altitude hold,
+    else 'gamma'; 'vt' with the autothrottle (none when it is not enabled)."""
+    ap = sc.config.simulation.autopilot
+    if not ap.enabled:
+        return ()
+    return ("alt" if ap.altitude_hold else "gamma",) + (("vt",) if ap.autothrottle else ())
 
 
 def gust_parameters(sim: SimulationConfig, alt_ft: float):

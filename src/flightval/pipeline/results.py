@@ -90,14 +90,21 @@ class SimRun:
     wall_time_s: float
     command_response: dict | None = None
     gust_response: tuple[RequirementVerdict, ...] = ()
+    #: a transition flight across the envelope (``simulation.start_vt_fps`` > 0): the limits
+    #: monitored along it (``flightval.simulate.monitor.LimitReport`` as plain data, angles
+    #: [rad]), the limits applied, the commanded change per channel and the flown path
+    #: (``path``: t_s [s], vt_fps [ft/s], alt_ft [ft] every 0.5 s); None for a run at a point
+    limits: dict | None = None
+    #: the verdicts of those limits (group 'transition')
+    limit_verdicts: tuple[RequirementVerdict, ...] = ()
 
     @property
     def verdicts(self) -> tuple[RequirementVerdict, ...]:
         """Requirement verdicts of this run: its point's calm-air command response (judged
-        once per point and model and shared by its seeds; the run collects it once) and its gust
-        response."""
+        once per point and model and shared by its seeds; the run collects it once), its gust
+        response and, for a transition flight, its limits."""
         calm = tuple(self.command_response["verdicts"]) if self.command_response else ()
-        return calm + self.gust_response
+        return calm + self.gust_response + self.limit_verdicts
 
     def to_dict(self) -> dict:
         return to_jsonable(dict(self.__dict__))

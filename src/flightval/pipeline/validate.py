@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from flightval.errors import InputError
-from flightval.pipeline.common import command_clash, flown_designs
+from flightval.pipeline.common import command_clash, flown_designs, outer_references
 from flightval.scenario import Scenario
 
 __all__ = ["check_scheduler", "validate_before_work"]
@@ -64,6 +64,104 @@ def _validate_sim_memory(sc: Scenario) -> None:
         f"{max_samples / rate:.0f} s at {rate:g} Hz, or {max_samples / duration:.0f} Hz for "
         f"{duration:g} s)",
     )
+
+
+def _validate_transition(sc: Scenario, design_references: set[str]) -> None:
+    """The keys of a transition flight (``simulation.start_vt_fps`` > 0): the start inside the
+    grid, a scheduled flight, the outer loops on a design with a 'q' reference, the limits in
+    order, transition commands and their corners; without a transition flight, none of its
+    keys may be set."""
+    cfg = sc.config
+    sim = cfg.simulation
+    ap = sim.autopilot
+    if not sim.transition:
+        alone = (
+            ("simulation.autopilot.enabled", ap.enabled, "false"),
+            ("simulation.gust_vt_fps", sim.gust_vt_fps != 0.0, "0"),
+            ("simulation.jsbsim_node_trims", sim.jsbsim_node_trims != "start", "'start'"),
+        )
+        for key, given, allowed in alone:
+            if given:
+                raise sc.error(
+                    key,
+                    "set without a transition flight (simulation.start_vt_fps = 0)",
+                    f"simulation.start_vt_fps > 0 inside the grid, or {allowed}",
+                )
+        for i, c in enumerate(sim.command):
+            if c.kind == "transition":
+                raise sc.error(
+                    f"simulation.command[{i}].kind",
+                    "'transition' needs a transition flight (simulation.start_vt_fps = 0)",
+                    "simulation.start_vt_fps > 0 inside the grid, or another kind",
+                )
+    else:
+        env = cfg.envelope
+        for key, value, grid, unit in (
+            ("start_vt_fps", sim.start_vt_fps, env.vt_fps, "ft/s"),
+            ("start_alt_ft", sim.start_alt_ft, env.alt_ft, "ft"),
+        ):
+            lo, hi = min(grid), max(grid)
+            if not lo <= value <= hi:
+                raise sc.error(
+                    f"simulation.{key}",
+                    f"{value:g} {unit} is outside the schedule grid (envelope {lo:g} .. {hi:g})",
+                    f"{lo:g} .. {hi:g} {unit}",
+                )
+        if len(env.vt_fps) * len(env.alt_ft) < 2:
+            raise sc.error(
+                "envelope.vt_fps",
+                "a transition flight flies the gain schedule: the grid has one point",
+                "at least two envelope points (envelope.vt_fps or envelope.alt_ft)",
+            )
+        if not sim.scheduled or not any(cfg.design[d].scheduled for d in flown_designs(sc)):
+            raise sc.error(
+                "simulation.scheduled",
+                "a transition flight flies the gain schedule, none is flown",
+                "simulation.scheduled = true with a scheduled [[design]]",
+            )
+        for key, given, problem, allowed in (
+            ("points", bool(sim.points), "a transition flight starts at its start condition", "[]"),
+            (
+                "monte_carlo_runs",
+                sim.monte_carlo_runs > 0,
+                "the Monte Carlo runs fly the envelope points, not a transition flight",
+                "0",
+            ),
+        ):
+            if given:
+                raise sc.error(f"simulation.{key}", problem, allowed)
+        if ap.enabled and "q" not in design_references:
+            raise sc.error(
+                "simulation.autopilot.enabled",
+                "the outer loops drive a 'q' reference; no controller flown has one",
+                "a [[design]] with recipe pitch_rate_cas flown, or enabled = false",
+            )
+    lim = sim.limits
+    for lo_key, lo, hi_key, hi in (
+        ("alpha_min_deg", lim.alpha_min_deg, "alpha_max_deg", lim.alpha_max_deg),
+        ("nz_min_g", lim.nz_min_g, "nz_max_g", lim.nz_max_g),
+    ):
+        if not hi > lo:
+            raise sc.error(
+                f"simulation.limits.{hi_key}",
+                f"{hi:g} is not above simulation.limits.{lo_key} = {lo:g}",
+                f"> {lo:g}",
+            )
+    for i, c in enumerate(sim.command):
+        if c.blend_s == 0.0:
+            continue
+        if c.kind != "transition":
+            raise sc.error(
+                f"simulation.command[{i}].blend_s",
+                f"corners apply to kind 'transition' only, not {c.kind!r}",
+                "0 (or kind = 'transition')",
+            )
+        if c.blend_s > c.width_s / 2:
+            raise sc.error(
+                f"simulation.command[{i}].blend_s",
+                f"{c.blend_s:g} s is more than half of width_s = {c.width_s:g} s",
+                f"0 .. {c.width_s / 2:g} s",
+            )
 
 
 def check_scheduler(sc: Scenario, address: str | None, timeout_s: float = 5.0) -> None:
@@ -174,10 +272,17 @@ def validate_before_work(sc: Scenario) -> None:
             f"simulation.designs = [{i}] (empty: all, when they do not clash)",
         )
     offered = {r for di in flown_designs(sc) for r in RECIPE_REFERENCES[cfg.design[di].recipe]}
+    _validate_transition(sc, offered)
+    offered |= set(outer_references(sc))
     for i, c in enumerate(sim.command):
         if c.kind != "none" and c.channel not in offered:
             raise sc.error(
                 f"simulation.command[{i}].channel",
-                f"{c.channel!r} is not a reference of the controllers flown",
+                f"{c.channel!r} is not a reference of the controllers flown"
+                + (
+                    " (vt, alt, gamma: references of simulation.autopilot in a transition flight)"
+                    if c.channel in ("vt", "alt", "gamma")
+                    else ""
+                ),
                 ", ".join(sorted(offered)),
             )

@@ -275,8 +275,11 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
         ),
         ReportSection(
             "Envelope map",
-            ("Flying-qualities Level (MIL-F-8785C) and worst margins per point and model.",),
-            tables=(req["map"],),
+            (
+                "Flying-qualities Level (MIL-F-8785C) and worst margins per point and model; a "
+                "transition flight's path (VT, altitude as flown) is drawn over its model's map.",
+            ),
+            tables=(req["map"], *_transition_table(result)),
             figures=tuple(_envelope_figures(result)),
         ),
         ReportSection("Trim", tables=(tables[2],)),
@@ -389,9 +392,69 @@ def _envelope_figures(result: RunResult) -> list[Path]:
 
     fig_dir = result.run_dir / "figures"
     return [
-        plot_envelope_map(result.points, result.verdicts, model, fig_dir)
+        plot_envelope_map(
+            result.points, result.verdicts, model, fig_dir, flown_paths(result, model)
+        )
         for model in dict.fromkeys(v.model for v in result.verdicts if v.model)
     ]
+
+
+def _transition_table(result: RunResult) -> list[ReportTable]:
+    """The limits of each transition flight (none: no table)."""
+    rows = []
+    for s in result.simulations:
+        lim = s.limits
+        if not lim:
+            continue
+        track = ", ".join(
+            f"{t['channel']} max {t['max_abs']:.3g} rms {t['rms']:.3g}" for t in lim["tracking"]
+        )
+        n_bad = sum(not v.passed for v in s.limit_verdicts)
+        rows.append(
+            (
+                s.point,
+                s.model,
+                s.seed,
+                "DEPARTED" if s.departed else "ok",
+                math.degrees(lim["alpha_min_rad"]),
+                math.degrees(lim["alpha_max_rad"]),
+                lim["nz_min_g"],
+                lim["nz_max_g"],
+                max(
+                    [
+                        *lim["position_saturation_s"].values(),
+                        *lim["rate_saturation_s"].values(),
+                        lim["throttle_saturation_s"],
+                    ]
+                ),
+                track,
+                f"{len(s.limit_verdicts) - n_bad} of {len(s.limit_verdicts)} met",
+            )
+        )
+    if not rows:
+        return []
+    headers = ("flight", "model", "seed", "status", "alpha min deg", "alpha max deg",
+               "nz min g", "nz max g", "saturated s", "tracking r - y", "limits")  # fmt: skip
+    return [
+        ReportTable(
+            headers,
+            tuple(rows),
+            caption="Transition flights: limits monitored along the path (simulation.limits; "
+            "the 'transition' verdicts judge them), worst saturation time over the surfaces "
+            "and the throttle",
+        )
+    ]
+
+
+def flown_paths(result: RunResult, model: str) -> list[tuple[str, list[float], list[float]]]:
+    """The transition flights of ``model`` as (label, VT [ft/s], altitude [ft]) paths, from
+    the paths each run keeps (``SimRun.limits['path']``, the VT and altitude the run flew)."""
+    out = []
+    for s in result.simulations:
+        path = (s.limits or {}).get("path")
+        if s.model == model and path:
+            out.append((f"{s.point} seed {s.seed}", list(path["vt_fps"]), list(path["alt_ft"])))
+    return out
 
 
 def _fmt(d: dict | None) -> str:

@@ -1,4 +1,5 @@
-"""Envelope map of the verdicts: flying-qualities Level and worst phase margin per point."""
+"""Envelope map of the verdicts: flying-qualities Level and worst phase margin per point, and
+the path of a transition flight across it."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ def plot_envelope_map(
     verdicts: Sequence[RequirementVerdict],
     model: str,
     out_dir: Path,
+    paths: Sequence[tuple[str, Sequence[float], Sequence[float]]] = (),
 ) -> Path:
     """One model's envelope (VT [ft/s] x altitude [ft]): each point coloured by its verdicts
     (red: a requirement that fails the run is not met, amber: only WARN, green: all met),
@@ -29,6 +31,8 @@ def plot_envelope_map(
     verdicts : every verdict of the run
     model : model whose verdicts are drawn
     out_dir : folder of the PNG (``envelope_map_<model>.png``)
+    paths : flown paths drawn over the map, (label, VT [ft/s], altitude [ft]) each: a
+        transition flight of this model (start marked o, end x)
     """
     from flightval.analysis.plots import figure_axes
 
@@ -52,6 +56,23 @@ def plot_envelope_map(
         ax.annotate("\n".join(lines), (x, y), ha="center", va="center", fontsize=7)
     vts = [p.condition.vt_fps for p in points]
     alts = [p.condition.alt_ft for p in points]
+    for label, vt_path, alt_path in paths:
+        if len(vt_path) == 0:
+            continue
+        ax.plot(vt_path, alt_path, "-", color="#1565c0", lw=2.0, zorder=5, label=label)
+        ax.plot([vt_path[0]], [alt_path[0]], "o", color="#1565c0", zorder=6)
+        ax.plot([vt_path[-1]], [alt_path[-1]], "x", color="#1565c0", ms=9, mew=2, zorder=6)
+        vts += [min(vt_path), max(vt_path)]
+        alts += [min(alt_path), max(alt_path)]
+    if paths:
+        ax.legend(  # below the axes: clear of the points and the path
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.14),
+            fontsize=7,
+            title="flown path (o start, x end)",
+            title_fontsize=7,
+            ncol=2,
+        )
     pad_x = max(25.0, 0.15 * (max(vts) - min(vts)))
     pad_y = max(1000.0, 0.15 * (max(alts) - min(alts)))
     ax.set_xlim(min(vts) - pad_x, max(vts) + pad_x)
@@ -60,7 +81,8 @@ def plot_envelope_map(
     ax.set_ylabel("altitude [ft]")
     ax.set_title(
         f"{model}: verdicts per point (green all met, amber WARN only, red FAIL)\n"
-        "flying-qualities Level, worst loop-at-a-time phase margin",
+        "flying-qualities Level, worst loop-at-a-time phase margin"
+        + (", transition flight path" if paths else ""),
         fontsize=10,
     )
     ax.grid(True, alpha=0.3)

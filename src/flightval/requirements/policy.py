@@ -3,7 +3,9 @@
 Every verdict belongs to one group (``group_of``); ``requirements.fail_on`` lists the groups
 whose failures fail the run, the others are reported as WARN. Closed-loop stability always
 fails. Verdicts judged on a model not in ``requirements.judged_models`` (by default JSBSim's
-plant, which the designs were not made on) warn as well. docs/requirements.md lists the names.
+plant, which the designs were not made on) warn as well, except the limits of a transition
+flight (group ``transition``: nonlinear flights, judged on every model flown).
+docs/requirements.md lists the names.
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ _GROUP_PREFIXES = (
     ("command_", "command_response"),
     ("gust_response_", "gust_response"),
     ("schedule_", "schedule"),
+    ("transition_", "transition"),
 )
 
 
@@ -100,6 +103,8 @@ def apply_policy(v: RequirementVerdict, settings: RequirementSettings) -> Requir
         fails = v.model in ("", *settings.judged_models)
     elif group == "model_form":
         fails = settings.model_form_required or "model_form" in settings.fail_on
+    elif group == "transition":  # limits of a nonlinear flight: judged on every model flown
+        fails = group in settings.fail_on
     else:
         fails = group in settings.fail_on and v.model in ("", *settings.judged_models)
     if fails:

@@ -24,6 +24,7 @@ RequirementGroup = Literal[
     "command_response",
     "gust_response",
     "schedule",
+    "transition",
 ]
 #: Output whose gust error the attenuation bound limits (``bounds.gust_output``).
 GustOutput = Literal["q", "alpha", "theta", "nz", "beta", "phi", "p", "r"]
@@ -34,9 +35,13 @@ FlightPhase = Literal["A", "B", "C"]
 #: How a non-square plant's schedule cells are decided (``schedule.nonsquare_rule``).
 NonsquareRule = Literal["exact", "additive"]
 #: Command shape (``simulation.command[].kind``).
-CommandKind = Literal["step", "doublet", "ramp", "bank_to_bank", "none"]
-#: Controller reference a command drives (``simulation.command[].channel``).
-CommandChannel = Literal["q", "phi", "beta", "nz", "alpha"]
+CommandKind = Literal["step", "doublet", "ramp", "bank_to_bank", "transition", "none"]
+#: Controller reference a command drives (``simulation.command[].channel``): the designs'
+#: references, and those of the outer loops (``simulation.autopilot``): 'vt' [ft/s], 'alt'
+#: [ft], 'gamma' [rad].
+CommandChannel = Literal["q", "phi", "beta", "nz", "alpha", "vt", "alt", "gamma"]
+#: JSBSim's schedule stations in a transition flight (``simulation.jsbsim_node_trims``).
+NodeTrims = Literal["start", "own"]
 #: Report format (``output.report``).
 ReportKind = Literal["html", "markdown", "none"]
 

@@ -17,10 +17,12 @@ from typing import Any, TypeVar, get_args, get_origin, get_type_hints
 
 from flightval.scenario.sections import (
     AircraftConfig,
+    AutopilotConfig,
     BoundsConfig,
     CommandConfig,
     DesignConfig,
     EnvelopeConfig,
+    LimitsConfig,
     OutputConfig,
     RequirementsConfig,
     ScenarioInfo,
@@ -30,10 +32,12 @@ from flightval.scenario.sections import (
 
 __all__ = [
     "AircraftConfig",
+    "AutopilotConfig",
     "BoundsConfig",
     "CommandConfig",
     "DesignConfig",
     "EnvelopeConfig",
+    "LimitsConfig",
     "OutputConfig",
     "RequirementsConfig",
     "ScenarioConfig",

@@ -12,6 +12,7 @@ from flightval.scenario.choices import (
     CommandChannel,
     CommandKind,
     GustLevel,
+    NodeTrims,
     ReportKind,
 )
 from flightval.scenario.spec import Key, Table
@@ -99,6 +100,129 @@ SIMULATION = Table(
             default=True,
             doc="fly the gain schedule over the grid when every point was designed",
         ),
+        "start_vt_fps": Key(
+            "float",
+            default=0.0,
+            min=0.0,
+            doc="start (trim) speed of a transition flight across the envelope [ft/s], inside "
+            "the grid's VT range (0: no transition flight, each point flown from its own trim)",
+        ),
+        "start_alt_ft": Key(
+            "float",
+            default=0.0,
+            doc="start (trim) altitude of the transition flight [ft], inside the grid's "
+            "altitude range",
+        ),
+        "gust_vt_fps": Key(
+            "float",
+            default=0.0,
+            min=0.0,
+            doc="transition flight: speed the Dryden filter is evaluated at [ft/s] (0: the "
+            "start condition's, with its altitude)",
+        ),
+        "gust_alt_ft": Key(
+            "float",
+            default=0.0,
+            doc="transition flight: altitude the Dryden filter is evaluated at, with "
+            "gust_vt_fps > 0 [ft]",
+        ),
+        "jsbsim_node_trims": Key(
+            "str",
+            default="start",
+            choices=get_args(NodeTrims),
+            doc="transition flight: JSBSim's schedule stations about its start trim, or its own "
+            "trims at the nodes (blended on the current VT and altitude)",
+        ),
+        "autopilot": Table(
+            {
+                "enabled": Key(
+                    "bool",
+                    default=False,
+                    doc="transition flight: compose the outer loops with the design that has a "
+                    "'q' reference (flightval.design.autopilot; gamma loop always)",
+                ),
+                "altitude_hold": Key(
+                    "bool",
+                    default=True,
+                    doc="PI altitude hold around the gamma loop (commands on 'alt'; without it "
+                    "commands on 'gamma')",
+                ),
+                "autothrottle": Key(
+                    "bool", default=True, doc="PI speed hold on the throttle (commands on 'vt')"
+                ),
+                "gamma_bandwidth": Key(
+                    "float",
+                    default=0.5,
+                    positive=True,
+                    max=2.0,
+                    doc="gamma-loop crossover as a fraction of the path lag L_alpha [-]",
+                ),
+                "altitude_separation": Key(
+                    "float",
+                    default=5.0,
+                    min=1.0,
+                    max=100.0,
+                    doc="gamma-loop / altitude-loop crossover ratio [-]",
+                ),
+                "speed_bandwidth_rps": Key(
+                    "float",
+                    default=0.3,
+                    positive=True,
+                    max=5.0,
+                    doc="autothrottle crossover [rad/s]",
+                ),
+            }
+        ),
+        "limits": Table(
+            {
+                "alpha_min_deg": Key(
+                    "float",
+                    default=-5.0,
+                    min=-90.0,
+                    max=90.0,
+                    doc="transition flight: lowest angle of attack allowed [deg]",
+                ),
+                "alpha_max_deg": Key(
+                    "float",
+                    default=25.0,
+                    min=-90.0,
+                    max=90.0,
+                    doc="highest angle of attack allowed [deg] (F-16 limiter)",
+                ),
+                "nz_min_g": Key(
+                    "float", default=-3.0, min=-20.0, max=20.0, doc="lowest load factor [g]"
+                ),
+                "nz_max_g": Key(
+                    "float",
+                    default=9.0,
+                    min=-20.0,
+                    max=20.0,
+                    doc="highest load factor [g] (F-16 symmetric limit)",
+                ),
+                "saturation_max_s": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    doc="time allowed at a surface position or rate limit, per surface, and "
+                    "of the throttle at 0 or 1 [s]",
+                ),
+                "tracking_max_fraction": Key(
+                    "float",
+                    default=0.10,
+                    positive=True,
+                    max=10.0,
+                    doc="max |reference - response| allowed per commanded channel, fraction of "
+                    "the channel's commanded change [-]",
+                ),
+                "tracking_rms_fraction": Key(
+                    "float",
+                    default=0.05,
+                    positive=True,
+                    max=10.0,
+                    doc="RMS of reference - response allowed, fraction of the commanded change [-]",
+                ),
+            }
+        ),
         "command": Table(
             {
                 "kind": Key(
@@ -113,13 +237,24 @@ SIMULATION = Table(
                     choices=get_args(CommandChannel),
                     doc="controller reference it drives",
                 ),
-                "amplitude": Key("float", default=0.0, doc="[rad] or [rad/s] or [g] per channel"),
+                "amplitude": Key(
+                    "float",
+                    default=0.0,
+                    doc="[rad] or [rad/s] or [g] per channel; vt [ft/s], alt [ft]",
+                ),
                 "start_s": Key("float", default=1.0, min=0.0, doc="command start [s]"),
                 "width_s": Key(
                     "float",
                     default=2.0,
                     positive=True,
-                    doc="doublet half-width, ramp duration, bank hold time [s]",
+                    doc="doublet half-width, ramp or transition duration, bank hold time [s]",
+                ),
+                "blend_s": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    doc="transition: rounded corners of the rate profile, at most width_s / 2 "
+                    "[s] (0: width_s / 6)",
                 ),
             },
             many=True,

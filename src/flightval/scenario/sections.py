@@ -21,6 +21,7 @@ from flightval.scenario.choices import (
     GustLevel,
     GustOutput,
     ModelName,
+    NodeTrims,
     NonsquareRule,
     ReportKind,
     RequirementGroup,
@@ -205,7 +206,8 @@ class CommandConfig:
     channel : controller reference it drives
     amplitude : [rad] or [rad/s] or [g] per channel
     start_s : command start [s]
-    width_s : doublet half-width, ramp duration, bank hold time [s]
+    width_s : doublet half-width, ramp or transition duration, bank hold time [s]
+    blend_s : transition: rounded corners of the rate profile [s] (0: width_s / 6)
     """
 
     kind: CommandKind
@@ -213,6 +215,55 @@ class CommandConfig:
     amplitude: float
     start_s: float
     width_s: float
+    blend_s: float
+
+
+@dataclass(frozen=True)
+class AutopilotConfig:
+    """``[simulation.autopilot]``: outer loops of a transition flight
+    (``flightval.design.autopilot``).
+
+    Attributes
+    ----------
+    enabled : compose the outer loops with the design that has a 'q' reference
+    altitude_hold : PI altitude hold around the gamma loop
+    autothrottle : PI speed hold on the throttle
+    gamma_bandwidth : gamma-loop crossover as a fraction of L_alpha [-]
+    altitude_separation : gamma-loop / altitude-loop crossover ratio [-]
+    speed_bandwidth_rps : autothrottle crossover [rad/s]
+    """
+
+    enabled: bool
+    altitude_hold: bool
+    autothrottle: bool
+    gamma_bandwidth: float
+    altitude_separation: float
+    speed_bandwidth_rps: float
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    """``[simulation.limits]``: limits monitored along a transition flight
+    (``flightval.simulate.monitor``).
+
+    Attributes
+    ----------
+    alpha_min_deg, alpha_max_deg : angle of attack allowed [deg]
+    nz_min_g, nz_max_g : load factor allowed [g]
+    saturation_max_s : time allowed at a surface position or rate limit, per surface, and of
+        the throttle at 0 or 1 [s]
+    tracking_max_fraction : max |reference - response| allowed, fraction of the commanded
+        change of the channel [-]
+    tracking_rms_fraction : RMS of reference - response allowed, fraction of that change [-]
+    """
+
+    alpha_min_deg: float
+    alpha_max_deg: float
+    nz_min_g: float
+    nz_max_g: float
+    saturation_max_s: float
+    tracking_max_fraction: float
+    tracking_rms_fraction: float
 
 
 @dataclass(frozen=True)
@@ -234,6 +285,14 @@ class SimulationConfig:
     points : indices of envelope points to simulate (empty: all)
     designs : indices of [[design]] entries flown together (empty: all controllers)
     scheduled : fly the gain schedule over the grid when every point was designed
+    start_vt_fps : start speed of a transition flight [ft/s] (0: no transition flight)
+    start_alt_ft : start altitude of the transition flight [ft]
+    gust_vt_fps : speed the transition flight's Dryden filter is evaluated at [ft/s] (0: the
+        start condition)
+    gust_alt_ft : altitude the Dryden filter is evaluated at, with gust_vt_fps > 0 [ft]
+    jsbsim_node_trims : JSBSim's schedule stations about its start trim or its own node trims
+    autopilot : the outer loops of a transition flight
+    limits : the limits monitored along a transition flight
     command : the commands, in file order
     """
 
@@ -250,7 +309,19 @@ class SimulationConfig:
     points: tuple[int, ...]
     designs: tuple[int, ...]
     scheduled: bool
+    start_vt_fps: float
+    start_alt_ft: float
+    gust_vt_fps: float
+    gust_alt_ft: float
+    jsbsim_node_trims: NodeTrims
+    autopilot: AutopilotConfig
+    limits: LimitsConfig
     command: tuple[CommandConfig, ...]
+
+    @property
+    def transition(self) -> bool:
+        """A transition flight across the envelope is asked (``start_vt_fps`` > 0)."""
+        return self.start_vt_fps > 0.0
 
 
 @dataclass(frozen=True)
