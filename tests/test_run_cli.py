@@ -79,10 +79,17 @@ def test_main_job_reduced_grid_both_models(tmp_path):
     )
     assert code == 0, result["failures"]
     assert result["passed"] is True
-    assert [p["label"] for p in result["points"]] == ["vt450_h0", "vt550_h0"]
-    assert all(p["trims"][m]["converged"] for p in result["points"] for m in ("casadi", "jsbsim"))
+    envelope = [p for p in result["points"] if not p["refinement"]]
+    assert [p["label"] for p in envelope] == ["vt450_h0", "vt550_h0"]
+    assert all(p["trims"][m]["converged"] for p in envelope for m in ("casadi", "jsbsim"))
+    # the lateral pair 450-550 fails both bounds: refinement adds 500 ft/s, a point of the run
+    # designed for both recipes (one grid) and trimmed on CasADi only
+    added = [p for p in result["points"] if p["refinement"]]
+    assert [p["label"] for p in added] == ["vt500_h0"] and set(added[0]["trims"]) == {"casadi"}
     assert set(result["designs"]) == {"pitch_rate_cas", "lateral_ltr"}
-    assert [s["recipe"] for s in result["schedules"]] == ["pitch_rate_cas"]
+    assert all(set(d) == {"vt450_h0", "vt550_h0", "vt500_h0"} for d in result["designs"].values())
+    assert [s["recipe"] for s in result["schedules"]] == ["pitch_rate_cas", "lateral_ltr"]
+    assert all(s["grid"]["vt_fps"] == [450.0, 500.0, 550.0] for s in result["schedules"])
     sims = result["simulations"]
     assert sorted(s["model"] for s in sims) == ["casadi", "jsbsim"]
     assert not any(s["departed"] for s in sims)

@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 from flightval.errors import InputError
-from flightval.pipeline.simulate_stage import transition_verdicts
+from flightval.pipeline.transition_stage import transition_verdicts
 from flightval.pipeline.validate import validate_before_work
 from flightval.requirements.policy import RequirementSettings, apply_policy, group_of
 from flightval.scenario import load_scenario

@@ -15,6 +15,7 @@ from flightval.scenario.config import SimulationConfig, to_plain
 
 __all__ = [
     "DEG",
+    "SENSOR_NOISE_STD",
     "command_clash",
     "flown_designs",
     "gust_parameters",
@@ -23,6 +24,7 @@ __all__ = [
     "point_label",
     "requirement_settings",
     "scenario_commands",
+    "sim_config",
     "sim_controller",
 ]
 
@@ -145,6 +147,25 @@ def outer_references(sc: Scenario) -> tuple[str, ...]:
     if not ap.enabled:
         return ()
     return ("alt" if ap.altitude_hold else "gamma",) + (("vt",) if ap.autothrottle else ())
+
+
+#: Standard deviation of the sensor noise with ``simulation.sensor_noise`` (alpha [rad],
+#: q [rad/s], nz [g]): 0.1 deg, 0.05 deg/s and 0.01 g.
+SENSOR_NOISE_STD: dict[str, float] = {"alpha": 0.1 * DEG, "q": 0.05 * DEG, "nz": 0.01}
+
+
+def sim_config(sc: Scenario, measurements: tuple[str, ...]) -> Any:
+    """The ``SimConfig`` every run of the scenario flies (deterministic, Monte Carlo,
+    transition): duration, controller period, and the sensor noise on the measured signals."""
+    from flightval.simulate.config import SensorSpec, SimConfig
+
+    sim = sc.config.simulation
+    noise = SENSOR_NOISE_STD if sim.sensor_noise else {}
+    return SimConfig(
+        duration_s=sim.duration_s,
+        dt_s=1.0 / sim.controller_rate_hz,
+        sensors=SensorSpec(noise_std={k: v for k, v in noise.items() if k in measurements}),
+    )
 
 
 def gust_parameters(sim: SimulationConfig, alt_ft: float):

@@ -7,31 +7,21 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from flightval.models.session import ModelSession
-from flightval.pipeline.common import DEG, gust_parameters, scenario_commands, sim_controller
+from flightval.pipeline.common import (
+    gust_parameters,
+    scenario_commands,
+    sim_config,
+    sim_controller,
+)
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import MonteCarloStage, PointRun
 from flightval.pipeline.simulate_stage import _sim_schedule, log_metadata
 from flightval.scenario import Scenario
 
 if TYPE_CHECKING:
-    from flightval.simulate.config import SimConfig
     from flightval.simulate.mc_records import MonteCarloCase
 
 __all__ = ["monte_carlo", "monte_carlo_cases"]
-
-
-def _sim_config(sc: Scenario, measurements: tuple[str, ...]) -> SimConfig:
-    """The settings the deterministic runs fly (``simulate_stage.simulate``): duration, the
-    controller period, and the scenario's sensor noise on the measured signals."""
-    from flightval.simulate.config import SensorSpec, SimConfig
-
-    sim = sc.config.simulation
-    noise = {"alpha": 0.1 * DEG, "q": 0.05 * DEG, "nz": 0.01} if sim.sensor_noise else {}
-    return SimConfig(
-        duration_s=sim.duration_s,
-        dt_s=1.0 / sim.controller_rate_hz,
-        sensors=SensorSpec(noise_std={k: v for k, v in noise.items() if k in measurements}),
-    )
 
 
 def monte_carlo_cases(
@@ -67,7 +57,7 @@ def monte_carlo_cases(
         schedule = _sim_schedule(sc, points, designs, pi)
         flown = schedule if schedule is not None else ctrl
         commands = tuple(commands_all)
-        cfg = _sim_config(sc, ctrl.measurements)
+        cfg = sim_config(sc, ctrl.measurements)
         params = gust_parameters(sim, p.condition.alt_ft)
         for model_name in sim.models:
             trim = p.trims.get(model_name)
