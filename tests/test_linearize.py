@@ -193,3 +193,10 @@ def test_to_dict_contract(lin):
     assert np.array(d["wind_inputs"]["Bw"]).shape == (13, 6)
     assert d["wind_inputs"]["names"][:3] == ["u_w", "v_w", "w_w"]
     assert {"name", "real", "imag", "wn", "zeta"} <= set(d["modes"][0])
+    # the trim's output values stay beside the names of the output rows
+    trim = lin.trim.to_dict()["outputs"]
+    assert d["trim_outputs"] == pytest.approx(trim)
+    # level flight: lift carries the weight less the thrust's share (T sin(alpha)), so nz
+    # (aerodynamic force only) is just below 1 g
+    assert 0.99 < d["trim_outputs"]["nz"] < 1.0
+    assert d["outputs"] == list(lin.outputs)

@@ -178,8 +178,11 @@ class Linearization:
         def rows(m):
             return [[float(v) for v in row] for row in np.asarray(m)]
 
+        trim = self.trim.to_dict()
         return {
-            **self.trim.to_dict(),
+            **trim,
+            # the trim's output values by name; "outputs" below names the rows of C and D
+            "trim_outputs": trim.get("outputs"),
             "states": list(self.states),
             "inputs": list(self.inputs),
             "outputs": list(self.outputs),
