@@ -107,3 +107,21 @@ def test_unscheduled_designs_are_not_schedule_checked(tmp_path):
     only_lateral.write_text(text.replace('"lateral_ltr"', '"lateral_ltr"\nscheduled = false'))
     proc = _run(only_lateral, "--json")
     assert proc.returncode == 2 and "no [[design]] to schedule" in json.loads(proc.stdout)["error"]
+
+
+def test_set_overrides_scenario_keys_like_run(tmp_path):
+    """``flightval schedule`` takes ``--set`` as ``flightval run`` does (one CLI convention)."""
+    path = _write(tmp_path)
+    r = _run(path, "--set", "envelope.vt_fps=[450.0, 550.0]", "--out", tmp_path / "o", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["schedules"][0]["grid"]["vt_fps"] == [450.0, 550.0]
+
+
+def test_set_with_an_unknown_key_is_refused_before_work(tmp_path):
+    path = _write(tmp_path)
+    r = _run(path, "--set", "schedule.nope=1", "--out", tmp_path / "o", "--json")
+    assert r.returncode == 2
+    err = json.loads(r.stdout)["error"]
+    assert "(--set)" in err and "schedule.nope" in err and "allowed:" in err
+    assert not (tmp_path / "o").exists()

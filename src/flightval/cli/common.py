@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tomllib
 from collections.abc import Callable
 from typing import Any
 
@@ -21,6 +22,35 @@ __all__ = ["add_json_flag", "emit", "format_table", "to_jsonable"]
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_BAD_INPUT = 2
+
+
+def add_set_flag(parser: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE`` (repeatable) for every command that reads a scenario."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, TOML value syntax (e.g. simulation.duration_s=2, "
+        "design[0].params.R=3, simulation.command[1].amplitude=0.1)",
+    )
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``KEY=VALUE`` strings (TOML values) → {dotted key: value} (a value that is not TOML is
+    kept as the string given)."""
+    from flightval.errors import InputError
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"--set {item!r}: expected KEY=VALUE, e.g. simulation.duration_s=2")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value.strip()
+    return out
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:

@@ -5,10 +5,16 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-import tomllib
 
 from flightval.abort import HANDLED_SIGNALS
-from flightval.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_json_flag, emit
+from flightval.cli.common import (
+    EXIT_CHECK_FAILED,
+    EXIT_OK,
+    add_json_flag,
+    add_set_flag,
+    emit,
+    parse_overrides,
+)
 from flightval.errors import InputError
 
 RUN_EPILOG = """\
@@ -47,30 +53,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "monte_carlo_runs > 0 (unreachable: exit 2), not contacted or used otherwise",
     )
     p.add_argument("--log-dir", default=None, help="overrides the scenario's output.log_dir")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key, TOML value syntax (e.g. simulation.duration_s=2)",
-    )
+    add_set_flag(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     add_json_flag(p)
     p.set_defaults(handler=_run)
-
-
-def parse_overrides(items: list[str]) -> dict:
-    """``KEY=VALUE`` strings (TOML values) → {dotted key: value}."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise InputError(f"--set {item!r}: expected KEY=VALUE, e.g. simulation.duration_s=2")
-        try:
-            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key.strip()] = value.strip()
-    return out
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -12,7 +12,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from flightval.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_json_flag, emit
+from flightval.cli.common import (
+    EXIT_CHECK_FAILED,
+    EXIT_OK,
+    add_json_flag,
+    add_set_flag,
+    emit,
+    parse_overrides,
+)
 
 
 def _positive_int(text: str) -> int:
@@ -54,6 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="new or empty folder for plots and JSON (default: a new folder "
         "<output.log_dir>/schedule_<scenario name>-<UTC time>)",
     )
+    add_set_flag(p)
     add_json_flag(p)
     p.set_defaults(handler=run)
 
@@ -138,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     from flightval.schedule import run_schedule
     from flightval.schedule.run import scheduled_settings
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, parse_overrides(args.set))
     validate_scenario_designs(scenario)
     settings = scheduled_settings(scenario)
     if not settings:
