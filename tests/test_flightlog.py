@@ -303,6 +303,25 @@ def test_log_info_cli(tmp_path):
     assert human.returncode == 0 and "/aircraft/outputs" in human.stdout
 
 
+def test_log_info_and_replay_take_a_file_or_a_folder_alike(tmp_path):
+    """One CLI convention: a folder means its ``*.mcap`` logs; both commands say what they found."""
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    for name in ("a.mcap", "b.mcap"):
+        write_run_log(folder / name, dt_s=0.01, channels=synthetic_channels(50))
+    run = _cli("log", "info", folder, "--json")
+    assert run.returncode == 0, run.stderr
+    d = json.loads(run.stdout)
+    assert d["found"] == 2 and [Path(x["path"]).name for x in d["logs"]] == ["a.mcap", "b.mcap"]
+    assert f"found 2 logs in {folder}" in run.stderr
+    one = json.loads(_cli("log", "info", folder / "a.mcap", "--json").stdout)
+    assert one == d["logs"][0]  # a single file: its summary, as before
+    rep = _cli("replay", folder, "--json")
+    assert rep.returncode == 0 and f"found 2 logs in {folder}" in rep.stderr
+    missing = _cli("log", "info", tmp_path / "nowhere", "--json")
+    assert missing.returncode == 2 and "no such log file or folder" in missing.stdout
+
+
 def test_bad_input_exits_2(tmp_path):
     text = tmp_path / "notes.mcap"
     text.write_text("this is not an MCAP file\n")

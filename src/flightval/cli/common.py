@@ -53,6 +53,15 @@ def parse_overrides(items: list[str]) -> dict:
     return out
 
 
+def found_text(given: list[str], logs: list[Any]) -> str:
+    """What a log command found in the files and folders it was given, in words."""
+    from pathlib import Path
+
+    folders = [g for g in given if Path(g).is_dir()]
+    where = f" in {', '.join(folders)}" if folders else ""
+    return f"found {len(logs)} log{'s' if len(logs) != 1 else ''}{where}"
+
+
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
     """Add the ``--json`` flag every command takes."""
     parser.add_argument(

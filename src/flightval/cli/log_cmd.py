@@ -1,10 +1,11 @@
-"""CLI: ``flightval log info LOG.mcap`` and ``flightval log recover BROKEN.mcap -o FIXED.mcap``."""
+"""CLI: ``flightval log info LOG.mcap|FOLDER ...`` and ``flightval log recover BROKEN.mcap -o
+FIXED.mcap``."""
 
 from __future__ import annotations
 
 import argparse
 
-from flightval.cli.common import add_json_flag, emit, format_table
+from flightval.cli.common import add_json_flag, emit, format_table, found_text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -13,8 +14,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = p.add_subparsers(dest="log_command", metavar="LOG_COMMAND", parser_class=type(p))
     sub.required = True
 
-    info = sub.add_parser("info", help="summarise a log: topics, counts, time range, metadata")
-    info.add_argument("log", metavar="LOG.mcap", help="the MCAP log")
+    info = sub.add_parser(
+        "info",
+        help="summarise logs: topics, counts, time range, metadata",
+        description="Summarise MCAP logs, given as files or folders of them (their *.mcap). "
+        "With one file --json prints its summary; otherwise {'found': N, 'logs': [...]}.",
+    )
+    info.add_argument(
+        "logs", nargs="+", metavar="LOG.mcap|FOLDER", help="log files, or folders of them"
+    )
     add_json_flag(info)
     info.set_defaults(handler=_info)
 
@@ -37,29 +45,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from flightval.flightlog import log_info
+    import sys
+    from pathlib import Path
 
-    info = log_info(args.log)
+    from flightval.flightlog import find_logs, log_info
+
+    paths = find_logs(args.logs)
+    infos = [log_info(p) for p in paths]
+    one_file = len(args.logs) == 1 and not Path(args.logs[0]).is_dir()
+    if not one_file:
+        sys.stderr.write(f"flightval log info: {found_text(args.logs, paths)}\n")
 
     def human() -> str:
-        rows = [[t.topic, t.schema, t.message_count, " ".join(t.fields)] for t in info.topics]
-        span = (
-            "no messages"
-            if info.start_time_s is None
-            else f"{info.start_time_s:.6g} .. {info.end_time_s:.6g} s"
-        )
-        head = [
-            f"{info.path}: {'complete' if info.complete else 'TRUNCATED (no footer)'}, "
-            f"{info.message_count} messages, {span}, {info.chunk_count} chunks"
-            + (", message-indexed" if info.chunks_have_message_indexes else ""),
-        ]
-        meta = [f"metadata {k}: {', '.join(v)}" for k, v in info.metadata.items()]
-        att = [f"attachments: {', '.join(info.attachments)}"] if info.attachments else []
-        table = format_table(["topic", "schema", "messages", "fields"], rows)
-        return "\n".join([*head, table, *meta, *att])
+        return "\n\n".join(_info_text(info) for info in infos)
 
-    emit(args, info, human)
+    result = infos[0] if one_file else {"found": len(infos), "logs": infos}
+    emit(args, result, human)
     return 0
+
+
+def _info_text(info) -> str:
+    rows = [[t.topic, t.schema, t.message_count, " ".join(t.fields)] for t in info.topics]
+    span = (
+        "no messages"
+        if info.start_time_s is None
+        else f"{info.start_time_s:.6g} .. {info.end_time_s:.6g} s"
+    )
+    head = [
+        f"{info.path}: {'complete' if info.complete else 'TRUNCATED (no footer)'}, "
+        f"{info.message_count} messages, {span}, {info.chunk_count} chunks"
+        + (", message-indexed" if info.chunks_have_message_indexes else ""),
+    ]
+    meta = [f"metadata {k}: {', '.join(v)}" for k, v in info.metadata.items()]
+    att = [f"attachments: {', '.join(info.attachments)}"] if info.attachments else []
+    table = format_table(["topic", "schema", "messages", "fields"], rows)
+    return "\n".join([*head, table, *meta, *att])
 
 
 def _recover(args: argparse.Namespace) -> int:

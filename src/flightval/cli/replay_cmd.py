@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from flightval.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_json_flag, emit
+from flightval.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_json_flag, emit, found_text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,8 +54,10 @@ def _parse_limits(text: str | None) -> dict[str, float] | None:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from flightval.flightlog import find_logs
     from flightval.replay import replay
 
+    sys.stderr.write(f"flightval replay: {found_text(args.logs, find_logs(args.logs))}\n")
     summary = replay(args.logs, plot_dir=args.plot, surface_limits_deg=_parse_limits(args.limits))
     for bad in summary.bad_logs:
         sys.stderr.write(f"flightval replay: cannot read {bad.path}: {bad.error}; {bad.hint}\n")
