@@ -27,7 +27,7 @@ def figure_axes() -> tuple[Any, Any]:
     # the caller's pyplot backend is left alone.
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.0, 5.0), dpi=110)
+    fig = Figure(figsize=(8.0, 5.0), dpi=90)  # 720 x 450 px: small embedded in reports
     ax = fig.add_subplot(1, 1, 1)
     return fig, ax
 

@@ -6,6 +6,8 @@ the document model stays light for the modules that only format tables.
 """
 
 from flightval.report.document import (
+    MISSING,
+    Link,
     Report,
     ReportSection,
     ReportTable,
@@ -13,4 +15,12 @@ from flightval.report.document import (
     text_table,
 )
 
-__all__ = ["Report", "ReportSection", "ReportTable", "format_table", "text_table"]
+__all__ = [
+    "MISSING",
+    "Link",
+    "Report",
+    "ReportSection",
+    "ReportTable",
+    "format_table",
+    "text_table",
+]

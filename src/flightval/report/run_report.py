@@ -9,13 +9,21 @@ Data flows one way: this module reads the pipeline's result dataclasses
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from flightval.conventions import STATE_INDEX
 from flightval.pipeline.results import RunResult
-from flightval.report.document import Report, ReportSection, ReportTable, text_table
+from flightval.report.document import (
+    MISSING,
+    Link,
+    Report,
+    ReportSection,
+    ReportTable,
+    text_table,
+)
 from flightval.requirements.verdict import RequirementVerdict
 from flightval.scenario import Scenario
 from flightval.serialize import to_jsonable
@@ -46,17 +54,34 @@ def design_summary(d) -> dict:
     }
 
 
-def _verdict_row(v: RequirementVerdict) -> tuple:
+def point_anchor(label: str, design: str = "") -> str:
+    """The HTML id of a point's section (``pt-<label>``) or of a design's section in it."""
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in label)
+    if design:
+        safe += "--" + "".join(c if c.isalnum() or c in "-_" else "_" for c in design)
+    return f"pt-{safe}"
+
+
+def _status(v: RequirementVerdict) -> str:
+    if v.passed:
+        return "PASS"
+    return "FAIL" if v.fails_run else "WARN"
+
+
+def _verdict_row(v: RequirementVerdict, labels: frozenset[str] = frozenset()) -> tuple:
+    point: object = v.point or None
+    if v.point and v.point in labels:
+        point = Link(v.point, "#" + point_anchor(v.point, v.design if v.design else ""))
     return (
-        v.status,
+        _status(v),
         v.name,
-        v.point or "-",
-        v.design or "-",
-        v.model or "-",
-        v.measured,
-        f"{v.comparison} {v.required:.4g}",
-        v.unit,
-        v.margin,
+        point,
+        v.design or None,
+        v.model or None,
+        _num(v.measured),
+        f"{'≥' if v.comparison == '>=' else '≤'} {_num(v.required)}",
+        _num(v.margin),
+        v.unit or None,
         v.source,
     )
 
@@ -67,29 +92,77 @@ _VERDICT_HEADERS = (
     "point",
     "design",
     "model",
-    "measured",
-    "required",
+    "measured [unit]",
+    "required [unit]",
+    "margin [unit]",
     "unit",
-    "margin",
     "source",
 )
+
+
+def _num(x: float | None, digits: int = 4) -> str | None:
+    """A number with ``digits`` significant digits; None for None or NaN, ∞ for infinity."""
+    if x is None or not math.isfinite(x):
+        return None if x is None or math.isnan(x) else ("∞" if x > 0 else "−∞")
+    return format(x, f".{digits}g")
 
 
 def requirement_tables(result: RunResult) -> dict[str, ReportTable]:
     """The requirement tables: failed and warned verdicts, the envelope map, and every verdict."""
     attention = [*result.failed_requirements, *result.warned_requirements]
+    labels = frozenset(p.label for p in result.points)
+    groups: dict[tuple[str, str, str, str], list[RequirementVerdict]] = {}
+    for v in attention:
+        groups.setdefault((_status(v), v.name, v.design, v.model), []).append(v)
+    rows = []
+    for (status, name, design, model), vs in groups.items():
+        worst = min(vs, key=lambda v: v.margin if math.isfinite(v.margin) else -math.inf)
+        where: object = None
+        if worst.point in labels:
+            where = Link(worst.point, "#" + point_anchor(worst.point, worst.design))
+        elif worst.point:
+            where = worst.point
+        n_points = len({v.point for v in vs if v.point})
+        rows.append(
+            (
+                status,
+                name,
+                design or None,
+                model or None,
+                n_points or None,
+                where,
+                _num(worst.measured),
+                f"{'≥' if worst.comparison == '>=' else '≤'} {_num(worst.required)}",
+                _num(worst.margin),
+                worst.unit or None,
+                worst.source if len(worst.source) <= 40 else worst.source[:38] + "…",
+            )
+        )
     tables = {
         "attention": ReportTable(
-            _VERDICT_HEADERS,
-            tuple(_verdict_row(v) for v in attention),
+            (
+                "status",
+                "requirement",
+                "design",
+                "model",
+                "points",
+                "worst at",
+                "measured [unit]",
+                "required [unit]",
+                "margin [unit]",
+                "unit",
+                "source",
+            ),
+            tuple(sorted(rows, key=lambda r: r[0] != "FAIL")),
             caption=f"Requirements not met: {len(result.failed_requirements)} FAIL (fail the "
             f"run), {len(result.warned_requirements)} WARN (reported only), of "
-            f"{len(result.verdicts)} judged",
+            f"{len(result.verdicts)} judged; one row per requirement, design and model, at "
+            "the point where it is missed by most (every point's verdicts are in its section)",
         ),
         "map": envelope_map(result),
         "all": ReportTable(
             _VERDICT_HEADERS,
-            tuple(_verdict_row(v) for v in result.verdicts),
+            tuple(_verdict_row(v, labels) for v in result.verdicts),
             caption="Every requirement verdict (margin: distance to the requirement, positive "
             "when met)",
         ),
@@ -114,9 +187,9 @@ def envelope_map(result: RunResult) -> ReportTable:
             level = next((v.measured for v in here if v.name == "fq_level"), math.nan)
             rows.append(
                 (
-                    p.label,
+                    Link(p.label, "#" + point_anchor(p.label)),
                     model,
-                    f"Level {level:.0f}" if math.isfinite(level) else "-",
+                    f"Level {level:.0f}" if math.isfinite(level) else None,
                     worst("margin_gain_"),
                     worst("margin_phase_"),
                     worst("disk_margin_input_gain"),
@@ -130,15 +203,46 @@ def envelope_map(result: RunResult) -> ReportTable:
             "point",
             "model",
             "flying qualities",
-            "worst GM dB",
-            "worst PM deg",
-            "disk input dB",
-            "disk output dB",
+            "worst GM [dB]",
+            "worst PM [deg]",
+            "disk input [dB]",
+            "disk output [dB]",
             "FAIL",
             "WARN",
         ),
         tuple(rows),
         caption="Envelope map: Level and worst margins per point and model",
+        floatfmt=".3g",
+    )
+
+
+def envelope_grid(result: RunResult, model: str) -> ReportTable:
+    """One model's envelope as a VT x altitude grid (highest altitude first): each cell the
+    point's FAIL and WARN counts and Level, linked to the point's section; – where the grid
+    has no point judged on ``model``."""
+    vts = sorted({p.condition.vt_fps for p in result.points})
+    alts = sorted({p.condition.alt_ft for p in result.points}, reverse=True)
+    at = {(p.condition.vt_fps, p.condition.alt_ft): p for p in result.points}
+    rows = []
+    for h in alts:
+        row: list[object] = [f"{h:.0f}"]
+        for vt in vts:
+            p = at.get((vt, h))
+            here = [v for v in result.verdicts if p and v.point == p.label and v.model == model]
+            if p is None or not here:
+                row.append(None)
+                continue
+            n_fail = sum(v.fails_run for v in here)
+            n_warn = sum(not v.passed and v.severity == "warn" for v in here)
+            level = next((v.measured for v in here if v.name == "fq_level"), math.nan)
+            status = f"FAIL {n_fail}" if n_fail else f"WARN {n_warn}" if n_warn else "PASS"
+            lev = f", Level {level:.0f}" if math.isfinite(level) else ""
+            row.append(Link(f"{status}{lev}", "#" + point_anchor(p.label)))
+        rows.append(tuple(row))
+    return ReportTable(
+        ("altitude [ft] / VT [ft/s]", *(f"{vt:.0f}" for vt in vts)),
+        tuple(rows),
+        caption=f"{model}: verdicts per envelope point (click a cell for the point)",
     )
 
 
@@ -147,7 +251,15 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
     simulations and the CasADi-vs-JSBSim differences (the report adds every verdict)."""
     req = requirement_tables(result)
     trims = ReportTable(
-        ("point", "model", "converged", "alpha deg", "theta deg", "throttle", "elevator deg"),
+        (
+            "point",
+            "model",
+            "converged",
+            "alpha [deg]",
+            "theta [deg]",
+            "throttle [0-1]",
+            "elevator [deg]",
+        ),
         tuple(
             (
                 p.label,
@@ -162,6 +274,7 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
             for m, t in p.trims.items()
         ),
         caption="Trim per point and model",
+        floatfmt=".4g",
     )
     tables = [req["attention"], req["map"], trims]
     if result.simulations:
@@ -181,7 +294,7 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
                     calm.get("settling_time_s"),
                     rms.get("alpha_rad"),
                     rms.get("nz_g"),
-                    Path(s.log_path).name,
+                    _log_link(result, s.log_path),
                 )
             )
         tables.append(
@@ -191,11 +304,11 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
                     "model",
                     "seed",
                     "status",
-                    "calm rise s",
-                    "calm overshoot %",
-                    "calm settling s",
-                    "alpha rms rad",
-                    "nz rms g",
+                    "calm rise [s]",
+                    "calm overshoot [%]",
+                    "calm settling [s]",
+                    "alpha rms [rad]",
+                    "nz rms [g]",
                     "log",
                 ),
                 tuple(rows),
@@ -228,13 +341,13 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
             ReportTable(
                 (
                     "point",
-                    "d alpha deg",
-                    "d theta deg",
-                    "d elevator deg",
-                    "d throttle",
-                    "rms d q rad/s",
-                    "rms d alpha rad",
-                    "rms d nz g",
+                    "Δ alpha [deg]",
+                    "Δ theta [deg]",
+                    "Δ elevator [deg]",
+                    "Δ throttle [0-1]",
+                    "rms Δ q [rad/s]",
+                    "rms Δ alpha [rad]",
+                    "rms Δ nz [g]",
                 ),
                 tuple(diff_rows),
                 caption="JSBSim minus CasADi: trims, and RMS differences of the closed-loop runs",
@@ -243,97 +356,97 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
     return tables
 
 
-def build_report(sc: Scenario, result: RunResult) -> Report:
-    """The run report: verdict, tables, σ-plots, schedule plots, time histories."""
-    from flightval.flightlog import read_log
-    from flightval.replay import plot_history, plot_overlay
+def _log_link(result: RunResult, log_path: str | Path) -> Link:
+    """A link to a file of the run (an MCAP log, a JSON file), relative to the report's folder
+    (the run folder)."""
+    rel = os.path.relpath(Path(log_path).resolve(), Path(result.run_dir).resolve())
+    return Link(Path(log_path).name, Path(rel).as_posix())
 
+
+def _verdict_line(result: RunResult) -> str:
     n_fail, n_warn = len(result.failed_requirements), len(result.warned_requirements)
-    verdict = (
-        f"PASS: all {len(result.verdicts)} requirements that fail the run are met"
-        + (f"; {n_warn} WARN" if n_warn else "")
-        if result.passed
-        else f"FAIL: {len(result.failures)} failure(s), {n_fail} requirement(s) not met"
-        + (f", {n_warn} WARN" if n_warn else "")
+    if result.passed:
+        return f"PASS: all {len(result.verdicts)} requirements that fail the run are met" + (
+            f"; {n_warn} WARN" if n_warn else ""
+        )
+    return f"FAIL: {len(result.failures)} failure(s), {n_fail} requirement(s) not met" + (
+        f", {n_warn} WARN" if n_warn else ""
     )
+
+
+def build_report(sc: Scenario, result: RunResult) -> Report:
+    """The run report, a reviewer's page: first the verdict, the requirements not met and
+    the envelope maps (each grid cell links to its point); then one collapsible section per
+    point (trims, flying qualities, per design its verdicts and σ-plots, the simulations
+    there with their MCAP logs), the gain schedules, the simulations, the model differences,
+    Monte Carlo, and every verdict."""
     tables = summary_tables(result)
     req = requirement_tables(result)
     other = [f for f in result.failures if not f.startswith(("FAIL ", "WARN "))]
+    models = list(dict.fromkeys(v.model for v in result.verdicts if v.model))
+    labels = {p.label for p in result.points}
+    unplaced = [v for v in result.verdicts if v.point not in labels]
     sections = [
-        ReportSection(
-            "Scenario",
-            (sc.config.scenario.description or sc.name, f"Scenario file: {sc.path}"),
-        ),
         ReportSection(
             "Requirements not met",
             (
+                sc.config.scenario.description or sc.name,
                 "FAIL verdicts fail the run; WARN verdicts are reported only (requirements."
                 "fail_on and requirements.judged_models say which are which).",
                 *(f"Other failure: {f}" for f in other),
             ),
-            tables=(req["attention"],),
+            tables=(req["attention"],) if req["attention"].rows else (),
+            anchor="requirements-not-met",
         ),
         ReportSection(
             "Envelope map",
             (
-                "Flying-qualities Level (MIL-F-8785C) and worst margins per point and model; a "
-                "transition flight's path (VT, altitude as flown) is drawn over its model's map.",
+                "Per model: the verdicts of each point (a cell links to the point's section), "
+                "then the maps coloured by worst relative margin, flying-qualities Level "
+                "(MIL-F-8785C) and the gain schedule's neighbour-pair checks; a transition "
+                "flight's path (VT, altitude as flown) is drawn over its model's map.",
             ),
-            tables=(req["map"], *_transition_table(result)),
+            tables=tuple(envelope_grid(result, m) for m in models),
             figures=tuple(_envelope_figures(result)),
+            anchor="envelope",
+            subsections=(
+                ReportSection(
+                    "Worst margins per point and model",
+                    tables=(req["map"], *_transition_table(result)),
+                    collapsible=True,
+                    open=True,
+                ),
+            ),
         ),
-        ReportSection("Trim", tables=(tables[2],)),
-        ReportSection("Designs", tables=(_design_table(result),)),
         ReportSection(
-            "Requirement verdicts",
-            tables=(req["all"],),
-            figures=tuple(f for c in result.checks for f in c.figures),
+            "Points",
+            ("One section per envelope point (click to open).",),
+            anchor="points",
+            subsections=tuple(_point_sections(result)),
         ),
     ]
     for s in result.schedules:
-        figs = tuple(Path(f) for f in s.get("plots", []) if Path(f).exists())
+        files = [Path(f) for f in s.get("plots", []) if Path(f).exists()]
+        figs = tuple(f for f in files if f.suffix.lower() in (".png", ".svg"))
+        data_links = tuple(_log_link(result, f) for f in files if f not in figs)
         sections.append(
             ReportSection(
-                f"Gain schedule: {s.get('recipe', '')}",
+                f"Gain schedule: {s.get('recipe', '')} ({'PASS' if s['passed'] else 'FAIL'})",
                 (
                     f"{'PASS' if s['passed'] else 'FAIL'}: {s['n_pairs'] - s['n_pairs_failed']} "
                     f"of {s['n_pairs']} neighbour checks pass on a {len(s['grid']['vt_fps'])} x "
                     f"{len(s['grid']['alt_ft'])} grid after {s['rounds']} refinement round(s).",
                     *(f"unresolved: {u}" for u in s["unresolved"]),
                 ),
+                tables=(_pair_table(s),),
                 figures=figs,
+                links=data_links,
+                anchor=f"schedule-{point_anchor(str(s.get('recipe', '')))[3:]}",
+                collapsible=True,
             )
         )
     if result.simulations:
-        fig_dir = result.run_dir / "figures"
-        sim_figs: list[Path] = []
-        logs = [read_log(s.log_path) for s in result.simulations[:4]]
-        for log in logs[:2]:
-            sim_figs.append(plot_history(log, fig_dir))
-        if len(logs) > 1:
-            sim_figs.append(plot_overlay(logs, fig_dir))
-        consistency = [
-            f"{s.point} {s.model} seed {s.seed}: linear predicted RMS "
-            f"{_fmt(s.linear_rms.get('predicted_rms'))}, nonlinear measured "
-            f"{_fmt(s.linear_rms.get('measured_rms'))}"
-            for s in result.simulations
-            if s.linear_rms and "predicted_rms" in s.linear_rms
-        ]
-        estimator = [
-            f"{s.point} {s.model} seed {s.seed}: alpha estimation error RMS "
-            f"{s.estimator['alpha_error_rms_rad'] / DEG:.3g} deg (Kalman prediction "
-            f"{(s.estimator['predicted_alpha_error_rms_rad'] or math.nan) / DEG:.3g} deg)"
-            for s in result.simulations
-            if s.estimator
-        ]
-        sections.append(
-            ReportSection(
-                "Nonlinear simulation",
-                tuple(consistency + estimator),
-                tables=(tables[3],),
-                figures=tuple(sim_figs),
-            )
-        )
+        sections.append(_simulation_section(result, tables[3]))
     diff_tables = tuple(t for t in tables if t.caption.startswith("JSBSim minus"))
     if diff_tables:
         sections.append(
@@ -341,10 +454,11 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
                 "CasADi vs JSBSim",
                 (
                     "The two models differ in aerodynamic data, engine deck and mass model; "
-                    "the model-form checks above turn the difference of their linearisations "
+                    "the model-form checks turn the difference of their linearisations "
                     "into an uncertainty bound m(w).",
                 ),
                 tables=diff_tables,
+                collapsible=True,
             )
         )
     if result.monte_carlo:
@@ -357,9 +471,217 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
                     f"{mc['runs_per_s']:.2f} runs/s "
                     f"on {mc['workers']} worker(s) ({mc['executor']})",
                 ),
+                collapsible=True,
+                open=True,
             )
         )
-    return Report(f"flightval run: {sc.name}", verdict, tuple(sections))
+    sections += [
+        ReportSection("Trim", tables=(tables[2],), collapsible=True),
+        ReportSection("Designs", tables=(_design_table(result),), collapsible=True),
+        ReportSection(
+            "Requirement verdicts",
+            (
+                f"Scenario file: {sc.path}",
+                "The verdicts judged at an envelope point are in the point's section (Points); "
+                "here are the others (schedule, transition flights).",
+            ),
+            tables=(_verdict_table(result, unplaced, "Verdicts not judged at an envelope point"),)
+            if unplaced
+            else (),
+            anchor="all-verdicts",
+            collapsible=True,
+        ),
+    ]
+    return Report(f"flightval run: {sc.name}", _verdict_line(result), tuple(sections))
+
+
+def _verdict_table(
+    result: RunResult, verdicts: list[RequirementVerdict], caption: str, *, at_point: bool = False
+) -> ReportTable:
+    """Verdicts as a table; ``at_point``: inside a point's section (no point column, and no
+    design column when every verdict is of one design or none)."""
+    labels = frozenset(p.label for p in result.points)
+    rows = tuple(_verdict_row(v, labels) for v in verdicts)
+    if not at_point:
+        return ReportTable(_VERDICT_HEADERS, rows, caption=caption)
+    drop = ("point", "design") if len({v.design for v in verdicts}) <= 1 else ("point",)
+    keep = [i for i, h in enumerate(_VERDICT_HEADERS) if h not in drop]
+    return ReportTable(
+        tuple(_VERDICT_HEADERS[i] for i in keep),
+        tuple(tuple(r[i] for i in keep) for r in rows),
+        caption=caption,
+    )
+
+
+def _counts(verdicts: list[RequirementVerdict]) -> str:
+    n_fail = sum(v.fails_run for v in verdicts)
+    n_warn = sum(not v.passed and v.severity == "warn" for v in verdicts)
+    if n_fail:
+        return f"FAIL {n_fail}" + (f", WARN {n_warn}" if n_warn else "")
+    return f"WARN {n_warn}" if n_warn else "PASS"
+
+
+def _point_sections(result: RunResult) -> list[ReportSection]:
+    """One collapsible section per point: trims, verdicts without a design (flying
+    qualities), one subsection per design (verdicts, σ-plots), the simulations there."""
+    out = []
+    trims = summary_tables(result)[2]
+    for p in sorted(result.points, key=lambda p: (p.condition.alt_ft, p.condition.vt_fps)):
+        here = [v for v in result.verdicts if v.point == p.label]
+        subs = []
+        for c in result.checks:
+            if c.point != p.label:
+                continue
+            mine = [v for v in here if v.design == c.design]
+            subs.append(
+                ReportSection(
+                    f"{c.design} ({_counts(mine)}): margins and σ-plots at the plant {c.loop_at}",
+                    tables=(
+                        _verdict_table(result, mine, f"{c.design} at {p.label}", at_point=True),
+                    ),
+                    figures=tuple(Path(f) for f in c.figures if Path(f).exists()),
+                    anchor=point_anchor(p.label, c.design),
+                    collapsible=True,
+                )
+            )
+        sims = [s for s in result.simulations if s.point == p.label]
+        if sims:
+            subs.append(_point_simulations(result, p.label, sims))
+        checked = {c.design for c in result.checks if c.point == p.label}
+        no_design = [v for v in here if v.design not in checked]
+        tables = [
+            ReportTable(
+                trims.headers,
+                tuple(r for r in trims.rows if r[0] == p.label),
+                caption="Trim",
+                floatfmt=trims.floatfmt,
+            ),
+        ]
+        if no_design:
+            tables.append(
+                _verdict_table(
+                    result,
+                    no_design,
+                    "Flying qualities and other verdicts of the point",
+                    at_point=True,
+                )
+            )
+        cond = p.condition
+        out.append(
+            ReportSection(
+                f"{p.label}: VT {cond.vt_fps:.0f} ft/s, h {cond.alt_ft:.0f} ft ({_counts(here)})"
+                + (", schedule refinement node" if p.refinement else ""),
+                ("Node added by the schedule's refinement.",) if p.refinement else (),
+                tables=tuple(tables),
+                anchor=point_anchor(p.label),
+                collapsible=True,
+                subsections=tuple(subs),
+            )
+        )
+    return out
+
+
+def _point_simulations(result: RunResult, label: str, sims: list) -> ReportSection:
+    """The nonlinear runs at one point: responses of both models overlaid (one model: its
+    time history), the linear prediction, links to the logs (gusty and calm-air runs)."""
+    from flightval.flightlog import read_log
+    from flightval.replay import plot_history, plot_overlay
+
+    fig_dir = result.run_dir / "figures"
+    figs: list[Path] = []
+    logs = [read_log(s.log_path) for s in sims]
+    if len(logs) > 1:
+        figs.append(plot_overlay(logs, fig_dir, name=f"overlay_{point_anchor(label)}.png"))
+    else:
+        figs.append(plot_history(logs[0], fig_dir))
+    links = []
+    for s in sims:
+        links.append(_log_link(result, s.log_path))
+        calm = Path(s.log_path).with_name(
+            Path(s.log_path).name.replace(f"seed{s.seed}", "seedcalm")
+        )
+        if calm != Path(s.log_path) and calm.exists():
+            links.append(_log_link(result, calm))
+    paragraphs = [
+        f"{s.model} seed {s.seed}: linear predicted RMS {_fmt(s.linear_rms.get('predicted_rms'))}, "
+        f"nonlinear measured {_fmt(s.linear_rms.get('measured_rms'))}"
+        for s in sims
+        if s.linear_rms and "predicted_rms" in s.linear_rms
+    ]
+    return ReportSection(
+        f"Nonlinear simulation ({', '.join(dict.fromkeys(s.model for s in sims))})",
+        (
+            "Responses of the models overlaid, differences from the first on the right; "
+            "MCAP logs (open in Foxglove):",
+            *paragraphs,
+        ),
+        figures=tuple(figs),
+        links=tuple(links),
+        collapsible=True,
+    )
+
+
+def _pair_table(s: dict) -> ReportTable:
+    """The neighbour-pair checks of one schedule."""
+    rows = tuple(
+        (
+            "PASS" if pr.get("passed") else "FAIL",
+            f"{pr['i']['vt_fps']:.0f}/{pr['i']['alt_ft']:.0f}",
+            f"{pr['j']['vt_fps']:.0f}/{pr['j']['alt_ft']:.0f}",
+            pr.get("axis"),
+            pr.get("kind"),
+            pr.get("sigma_margin_db"),
+            pr.get("segment_margin_db"),
+            pr.get("worst_margin_db"),
+        )
+        for pr in s.get("pairs", [])
+    )
+    return ReportTable(
+        (
+            "status",
+            "node i VT/h [ft/s, ft]",
+            "node j VT/h [ft/s, ft]",
+            "axis",
+            "kind",
+            "σ margin [dB]",
+            "segment margin [dB]",
+            "worst margin [dB]",
+        ),
+        rows,
+        caption="Neighbour-pair checks",
+        floatfmt=".3g",
+    )
+
+
+def _simulation_section(result: RunResult, table: ReportTable) -> ReportSection:
+    """Every nonlinear run: the table, estimator errors, and the flights not at an envelope
+    point (transition flights: time history, log links)."""
+    from flightval.flightlog import read_log
+    from flightval.replay import plot_history
+
+    labels = {p.label for p in result.points}
+    estimator = [
+        f"{s.point} {s.model} seed {s.seed}: alpha estimation error RMS "
+        f"{_num(s.estimator['alpha_error_rms_rad'] / DEG, 3)} deg (Kalman prediction "
+        f"{_num((s.estimator['predicted_alpha_error_rms_rad'] or math.nan) / DEG, 3) or MISSING}"
+        " deg)"
+        for s in result.simulations
+        if s.estimator
+    ]
+    elsewhere = [s for s in result.simulations if s.point not in labels]
+    figs = []
+    for s in elsewhere[:2]:
+        figs.append(plot_history(read_log(s.log_path), result.run_dir / "figures"))
+    return ReportSection(
+        "Nonlinear simulation",
+        tuple(estimator),
+        tables=(table,),
+        figures=tuple(figs),
+        links=tuple(_log_link(result, s.log_path) for s in elsewhere),
+        anchor="simulations",
+        collapsible=True,
+        open=bool(elsewhere),
+    )
 
 
 def _design_table(result: RunResult) -> ReportTable:
@@ -376,9 +698,9 @@ def _design_table(result: RunResult) -> ReportTable:
         for label, d in by_point.items():
             gains = ", ".join(f"{k} {v:.4g}" for k, v in d["gains"].items())
             poles = ", ".join(p for p in (pole(z) for z in d.get("poles", [])) if p)
-            rows.append((name, label, d["method"], gains or "-", poles))
+            rows.append((name, label, d["method"], gains or None, poles or None))
     return ReportTable(
-        ("design", "point", "method", "gains", "closed-loop poles 1/s"),
+        ("design", "point", "method", "gains", "closed-loop poles [1/s]"),
         tuple(rows),
         caption="Designs per point (poles of the design loop: design plant and controller)",
     )
@@ -393,7 +715,12 @@ def _envelope_figures(result: RunResult) -> list[Path]:
     fig_dir = result.run_dir / "figures"
     return [
         plot_envelope_map(
-            result.points, result.verdicts, model, fig_dir, flown_paths(result, model)
+            result.points,
+            result.verdicts,
+            model,
+            fig_dir,
+            flown_paths(result, model),
+            schedules=result.schedules,
         )
         for model in dict.fromkeys(v.model for v in result.verdicts if v.model)
     ]
@@ -433,8 +760,19 @@ def _transition_table(result: RunResult) -> list[ReportTable]:
         )
     if not rows:
         return []
-    headers = ("flight", "model", "seed", "status", "alpha min deg", "alpha max deg",
-               "nz min g", "nz max g", "saturated s", "tracking r - y", "limits")  # fmt: skip
+    headers = (
+        "flight",
+        "model",
+        "seed",
+        "status",
+        "alpha min [deg]",
+        "alpha max [deg]",
+        "nz min [g]",
+        "nz max [g]",
+        "saturated [s]",
+        "tracking r - y",
+        "limits",
+    )
     return [
         ReportTable(
             headers,
@@ -459,8 +797,8 @@ def flown_paths(result: RunResult, model: str) -> list[tuple[str, list[float], l
 
 def _fmt(d: dict | None) -> str:
     if not d:
-        return "-"
-    return ", ".join(f"{k} {v:.3g}" for k, v in d.items())
+        return MISSING
+    return ", ".join(f"{k} {_num(v, 3) or MISSING}" for k, v in d.items())
 
 
 def terminal_summary(result: RunResult) -> str:
