@@ -49,7 +49,7 @@ def _known_nodes(
         d = designs.get((di, p.index))
         if d is not None and p.trimmed:
             node = node_from_design(model, xcg, p.lins["casadi"], d)
-            out[node.key] = node
+            out[node.key] = replace(node, jsbsim_lin=p.lins.get("jsbsim"))
     return out
 
 

@@ -257,22 +257,26 @@ def check_pair(spec: dict) -> dict:
 def model_form_point(spec: dict) -> dict:
     """CasADi vs JSBSim at one design point: m(ω) of the JSBSim plant about the CasADi one.
 
-    The JSBSim plant is built with the point's template from its own trim and linearisation;
+    The JSBSim plant is built with the point's template from its own trim and linearisation
+    (the run's, ``point['jsbsim_lin']``, when the node came from the run's own points);
     the bound (``flightval.analysis.model_form.model_form_error``, rule 'additive' for a
     non-square plant) is tested against the point's controller like a parameter variation
     (exact ΔG).
     """
     w = np.asarray(spec["omega_rps"], float)
     p = spec["point"]
-    # A fresh JSBSim instance per point (~10 ms): JSBSim's trim depends on the FDM's history
-    # at the 1e-11 level, and results must not depend on which worker ran which point.
-    from flightval.models import get_model
+    lin, msg = p.get("jsbsim_lin"), ""
+    if lin is None:
+        # A fresh JSBSim instance per point (~10 ms): JSBSim's trim depends on the FDM's
+        # history at the 1e-11 level, and results must not depend on which worker ran which
+        # point. (A run's own JSBSim linearisation at the point is used when it has one.)
+        from flightval.models import get_model
 
-    get_cached_model("jsbsim", spec["aircraft"])  # the first build per process loads the data
-    model = get_model("jsbsim", aircraft=spec["aircraft"])
-    _, lin, msg = trim_and_linearize(
-        model, p["vt_fps"], p["alt_ft"], spec["xcg"], spec["gamma_rad"], None
-    )
+        get_cached_model("jsbsim", spec["aircraft"])  # the first build per process loads data
+        model = get_model("jsbsim", aircraft=spec["aircraft"])
+        _, lin, msg = trim_and_linearize(
+            model, p["vt_fps"], p["alt_ft"], spec["xcg"], spec["gamma_rad"], None
+        )
     if lin is None:
         return {"trimmed": False, "message": f"JSBSim: {msg}"}
     try:

@@ -91,6 +91,8 @@ class NodeResult:
     lin, design : the node's CasADi ``Linearization`` (its trim in ``lin.trim``) and the
         ``Design`` (None before they exist), so that a node designed here joins the run's
         points and is checked and flown like them
+    jsbsim_lin : the run's JSBSim linearisation at the node, when it has one (the model-form
+        check uses it instead of trimming JSBSim again)
     """
 
     vt_fps: float
@@ -107,6 +109,7 @@ class NodeResult:
     nominal: dict | None = None
     lin: Any = None
     design: Any = None
+    jsbsim_lin: Any = None
 
     @property
     def ok(self) -> bool:
@@ -131,6 +134,8 @@ class NodeResult:
         if self.trim is not None:
             out["trim"] = self.trim
             out["qbar_psf"], out["mach"] = self.qbar_psf, self.mach
+        if self.jsbsim_lin is not None:
+            out["jsbsim_lin"] = self.jsbsim_lin
         if self.controller is not None:
             out.update(
                 gains=self.gains,
