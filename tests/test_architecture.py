@@ -94,19 +94,33 @@ def test_no_import_cycles_between_modules():
     assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
 
 
+#: Markdown names that are files a run writes, not documents to cite.
+WRITTEN_BY_RUNS = {"report.md"}
+
+
 def test_sources_and_docs_cite_only_this_repository():
-    """No pointer to design notes that are not in the repository."""
-    pattern = re.compile(r"DESIGN\.md|NOTES-libraries|\.\./shared|shared/NOTES")
+    """Every Markdown document the code, tests and docs point at is a file of this repository
+    (a path from the root or from the citing file, or a document's own name), and no reference
+    climbs out of the repository."""
+    docs = {p.name for p in ROOT.rglob("*.md") if ".git" not in p.parts}
+    ref = re.compile(r"[A-Za-z0-9_./-]*[A-Za-z0-9_-]+\.md\b")
     files = [*SRC.rglob("*.py"), *(ROOT / "tests").glob("*.py"), *(ROOT / "docs").glob("*.md")]
     files.append(ROOT / "README.md")
-    hits = [
-        f"{p.relative_to(ROOT)}:{i}"
-        for p in files
-        if p.name != Path(__file__).name
-        for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
-        if pattern.search(line)
-    ]
-    assert not hits, hits
+    bad = []
+    for path in files:
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for name in ref.findall(line):
+                if name in WRITTEN_BY_RUNS:
+                    continue
+                found = (
+                    (ROOT / name).is_file()
+                    or (path.parent / name).resolve().is_file()
+                    or ("/" not in name and name in docs)
+                )
+                inside = ROOT in (path.parent / name).resolve().parents
+                if not found or not inside:
+                    bad.append(f"{path.relative_to(ROOT)}:{i}: {name}")
+    assert not bad, bad
 
 
 #: The one module-level handle allowed: a worker process's own ModelSession, set by the pool

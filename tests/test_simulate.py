@@ -191,7 +191,7 @@ def test_channels_follow_the_log_contract(f16, nominal_trim):
     cfg = SimConfig(duration_s=1.0, sensors=SensorSpec({"q": 1e-3}))
     r = simulate_casadi(f16, nominal_trim, CTRL, cfg, commands=[Step("q", 0.01, 0.5)], seed=3)
     ch = r.channels()
-    # helper-notes/LOG_TOPICS.md
+    # the log contract: flightval.flightlog.schema (README, "Log format")
     expected = {
         "/aircraft/state": [
             "vt_fps",

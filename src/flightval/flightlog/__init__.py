@@ -67,7 +67,7 @@ topic missing) raises :class:`flightval.errors.InputError`.
 
 Package layout: :mod:`~flightval.flightlog.schema` (topics, field names, constants,
 :func:`log_file_name`), :mod:`~flightval.flightlog.writer` (:class:`RunLogWriter`,
-:func:`write_run_log`, :func:`run_metadata`), :mod:`~flightval.flightlog.reader`
+:func:`write_run_log`; :func:`run_metadata` in ``metadata``), :mod:`~flightval.flightlog.reader`
 (:func:`read_log`, :func:`iter_log`, :func:`iter_logs`, :func:`find_logs`),
 :mod:`~flightval.flightlog.info` (:func:`log_info`), :mod:`~flightval.flightlog.recover`
 (:func:`recover`) and :mod:`~flightval.flightlog.foxglove` (Foxglove schemas, geodesy and
@@ -93,6 +93,7 @@ from flightval.flightlog.info import _schema_fields as _schema_fields
 from flightval.flightlog.info import _stream_records as _stream_records
 from flightval.flightlog.info import _streamed_info as _streamed_info
 from flightval.flightlog.info import log_info as log_info
+from flightval.flightlog.metadata import run_metadata as run_metadata
 from flightval.flightlog.reader import LogData as LogData
 from flightval.flightlog.reader import LogEvent as LogEvent
 from flightval.flightlog.reader import LogSample as LogSample
@@ -136,7 +137,6 @@ from flightval.flightlog.schema import log_file_name as log_file_name
 from flightval.flightlog.writer import RunLogWriter as RunLogWriter
 from flightval.flightlog.writer import _num as _num
 from flightval.flightlog.writer import _stamp as _stamp
-from flightval.flightlog.writer import run_metadata as run_metadata
 from flightval.flightlog.writer import write_run_log as write_run_log
 
 __all__ = [

@@ -1,5 +1,5 @@
-"""Writing run logs: :class:`RunLogWriter`, :func:`write_run_log` and the "run" metadata
-record (:func:`run_metadata`)."""
+"""Writing run logs: :class:`RunLogWriter` and :func:`write_run_log` (the "run" metadata record
+is :func:`flightval.flightlog.metadata.run_metadata`)."""
 
 from __future__ import annotations
 
@@ -421,51 +421,6 @@ class RunLogWriter:
 
     def _event_step(self, t_s: float) -> int:
         return round(float(t_s) / self.dt_s)
-
-
-def run_metadata(
-    *, scenario: str, point: str, model: str, seed: int | str, dt_s: float, **extra: Any
-) -> dict[str, str]:
-    """The "run" metadata record: scenario, point, model, seed, dt_s, versions, git revision.
-
-    Package versions come from the installed distributions (numpy, scipy, casadi, jsbsim,
-    control, mcap); the git revision from ``git rev-parse HEAD`` in the source
-    tree when it is a git checkout, else "unknown". ``extra`` items are added (non-str values
-    JSON-encoded).
-    """
-    import importlib.metadata as im
-    import subprocess
-
-    versions = {}
-    for dist in ("numpy", "scipy", "casadi", "jsbsim", "control", "mcap"):
-        try:
-            versions[dist] = im.version(dist)
-        except im.PackageNotFoundError:
-            versions[dist] = "not installed"
-    try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        rev = ""
-    record = {
-        "scenario": str(scenario),
-        "point": str(point),
-        "model": str(model),
-        "seed": str(seed),
-        "dt_s": repr(float(dt_s)),
-        "flightval_version": __version__,
-        "package_versions": json.dumps(versions),
-        "git_revision": rev or "unknown",
-    }
-    record.update(
-        {k: v if isinstance(v, str) else json.dumps(to_jsonable(v)) for k, v in extra.items()}
-    )
-    return record
 
 
 def write_run_log(

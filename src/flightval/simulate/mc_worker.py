@@ -99,6 +99,11 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
         cond = case.condition
         params = case.turbulence if isinstance(case.turbulence, DrydenParameters) else None
         intensity = case.turbulence if isinstance(case.turbulence, str) else None
+        gust = (
+            make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
+            if case.turbulence is not None
+            else None
+        )
         res: SimResult
         if case.model == "casadi":
             model = _casadi_model(session, case)
@@ -106,9 +111,6 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
             if not trim.converged:
                 raise RuntimeError(f"trim did not converge: {trim.message}")
             ctrl = _controller(case, model, trim)
-            gust = None
-            if case.turbulence is not None:
-                gust = make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
             res = simulate_casadi(
                 model,
                 trim,
@@ -133,9 +135,6 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
                 # designed on the CasADi model at the same condition, flown on JSBSim
                 cas = session.model("casadi", case.aircraft)
                 jctrl = given(cas, _trim(session, cas, {}, cond))
-            gust = None
-            if case.turbulence is not None:
-                gust = make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
             res = simulate_jsbsim(
                 jsb,
                 cond,

@@ -1,4 +1,5 @@
-"""The result of one closed-loop run and its logging channels (helper-notes/LOG_TOPICS.md)."""
+"""The result of one closed-loop run and its logging channels (the topics of
+``flightval.flightlog.schema``, listed in the README's "Log format")."""
 
 from __future__ import annotations
 
@@ -132,7 +133,7 @@ class SimResult:
         return float(np.sqrt(np.mean((s[sel] - ref) ** 2)))
 
     def channels(self) -> dict[str, dict[str, np.ndarray]]:
-        """Topic -> field -> 1-D array (n,), exactly the topics of LOG_TOPICS.md."""
+        """Topic -> field -> 1-D array (n,): the data topics of ``flightval.flightlog.schema``."""
         col = lambda a, i: np.ascontiguousarray(a[:, i], dtype=float)  # noqa: E731
         return {
             "/aircraft/state": {field_name(s): col(self.x, i) for i, s in enumerate(STATE_NAMES)},
