@@ -21,6 +21,7 @@ from flightval.analysis.examples import random_stable, two_input_example
 from flightval.analysis.margins import disk_margin_to_gain_phase
 from flightval.analysis.shaping import add_integrators, with_precompensator
 from flightval.errors import InputError
+from flightval.requirements.disk_margins import disk_margin_curve
 from flightval.requirements.margins import (
     DEFAULT_DISK_ALPHA,
     broken_loop_margins,
@@ -34,6 +35,7 @@ from flightval.requirements.margins import (
     multiloop_disk_margin_from_loop,
     scalar_loop_margins,
 )
+from flightval.requirements.plots import plot_disk_margins
 
 DB2 = 20 * math.log10(2.0)
 
@@ -479,3 +481,37 @@ def test_pitch_rate_cas_margins_on_the_f16(f16, nominal_trim) -> None:
     assert multiloop_disk_margin(g, k, "output", W_GRID).loop_independent_grid_alpha == (
         pytest.approx(alpha_c, rel=1e-4)
     )
+
+
+# --- 4. disk margins over frequency (the report's margins plot) ------------------------------
+
+
+def test_disk_margin_curve_of_a_first_order_loop_is_analytic() -> None:
+    # L = 2/(s+1): S - 1/2 = (s - 1)/(2(s + 3)), so α(ω) = 2 sqrt(ω² + 9) / sqrt(ω² + 1).
+    loop = control.ss(control.tf([2.0], [1.0, 1.0]))
+    c = disk_margin_curve(loop, np.eye(1), "output", W_GRID)
+    exact = 2.0 * np.sqrt(W_GRID**2 + 9.0) / np.sqrt(W_GRID**2 + 1.0)
+    np.testing.assert_allclose(c.loop_independent_alpha, exact, rtol=1e-9)
+    np.testing.assert_allclose(c.full_complex_alpha, exact, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["random 2x2", "integrating 2x2", "random 3x3"])
+def test_disk_margin_curve_never_overstates_the_judged_margins(name: str) -> None:
+    loop = _coupled_loops()[name]
+    k = loop.noutputs
+    c = disk_margin_curve(loop, np.eye(k), "output", W_GRID)
+    dm = multiloop_disk_margin_from_loop(loop, W_GRID)
+    # The curve's minimum is a lower bound of the μ-based margin and close to it (Perron
+    # scaling is near-optimal), and the full-complex curve's minimum is the H∞ value on the grid.
+    assert c.loop_independent_alpha.min() <= dm.loop_independent_grid_alpha * (1 + 1e-9)
+    assert c.loop_independent_alpha.min() == pytest.approx(dm.loop_independent_alpha, rel=0.05)
+    assert c.full_complex_alpha.min() == pytest.approx(dm.full_complex_alpha, rel=1e-3)
+    assert np.all(c.full_complex_alpha <= c.loop_independent_alpha * (1 + 1e-12))
+
+
+def test_disk_margin_plot_is_written(tmp_path) -> None:
+    loop = _coupled_loops()["random 2x2"]
+    c = disk_margin_curve(loop, np.eye(2), "output", W_GRID)
+    out = plot_disk_margins({"example output": c}, 2.0 / 3.0, tmp_path / "disk.png", "example")
+    assert out.stat().st_size > 5000
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -350,6 +350,7 @@ def check_design(
                 title=f"{design.name} at {point}: loop gain at the plant {at}",
             )
         )
+        figures.append(_disk_margin_figure(design, point, g, g_j, k, settings, plot_dir / stem))
     return PointChecks(point, design.name, at, tuple(verdicts), tuple(figures))
 
 
@@ -379,6 +380,36 @@ def stability_margin_verdicts(
         g, k, alpha_required=settings.disk_margin_alpha, judged=settings.disk_margin_judged
     )
     return out
+
+
+def _disk_margin_figure(
+    design: Design,
+    point: str,
+    g: LinearSystem,
+    g_j: LinearSystem | None,
+    k: LinearSystem,
+    settings: RequirementSettings,
+    stem: Path,
+) -> Path:
+    """Disk margins over frequency at the plant input and output, on the CasADi plant and on
+    JSBSim's where its loop is stable (``requirements.plots.plot_disk_margins``)."""
+    from flightval.requirements.disk_margins import disk_margin_curve
+    from flightval.requirements.plots import plot_disk_margins
+
+    plants = {"casadi": g}
+    if g_j is not None and float(np.max(close_loop(g_j, design.controller).poles.real)) < 0:
+        plants["jsbsim"] = g_j
+    curves = {
+        f"{model} {at}": disk_margin_curve(plant, k, at)
+        for model, plant in plants.items()
+        for at in ("input", "output")
+    }
+    return plot_disk_margins(
+        curves,
+        settings.disk_margin_alpha,
+        stem.with_name(f"{stem.name}_disk.png"),
+        f"{design.name} at {point}: disk margins",
+    )
 
 
 def _loop_system(g, k, at: str):

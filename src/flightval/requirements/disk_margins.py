@@ -44,10 +44,12 @@ from flightval.serialize import finite_or_none
 
 __all__ = [
     "DEFAULT_DISK_ALPHA",
+    "DiskMarginCurve",
     "Judged",
     "MultiloopDiskMargin",
     "disk_alpha_gain_db",
     "disk_alpha_phase_deg",
+    "disk_margin_curve",
     "disk_margin_verdicts",
     "mu_diagonal_upper_bound",
     "multiloop_disk_margin",
@@ -317,6 +319,58 @@ def multiloop_disk_margin_from_loop(
         peak, w_peak = float(-res.fun), math.exp(float(res.x))
     alpha = math.inf if peak == 0 else 1.0 / peak
     return MultiloopDiskMargin(at, True, alpha, w_peak, grid_alpha, fc.alpha, fc.omega_rps, k)
+
+
+@dataclass(frozen=True)
+class DiskMarginCurve:
+    """Symmetric disk margins of one loop point at every frequency of a grid.
+
+    Attributes
+    ----------
+    at : loop point ("input" or "output")
+    omega_rps : frequency grid [rad/s]
+    full_complex_alpha : α(ω) = 1/σ̄(S(jω) - I/2), one full complex perturbation [absolute]
+    loop_independent_alpha : α(ω) ≥ 1/min(σ̄(M), σ̄(D M D⁻¹)) with M = S(jω) - I/2 and D the
+        Perron scaling: a guaranteed lower bound of the loop-independent disk margin at each
+        frequency [absolute]; its minimum over ω is never above the judged μ-based margin
+    """
+
+    at: str
+    omega_rps: np.ndarray
+    full_complex_alpha: np.ndarray
+    loop_independent_alpha: np.ndarray
+
+
+def disk_margin_curve(
+    G: Any, K: Any, at: LoopPoint = "input", omega_rps: Any = None
+) -> DiskMarginCurve:
+    """Disk margins over frequency at the plant input or output (for plots).
+
+    Parameters
+    ----------
+    G, K : (A, B, C, D) or control systems
+        Plant and compensator in negative feedback u = -K y.
+    at : {"input", "output"}
+        Plant input (L = KG) or output (L = GK).
+    omega_rps : array_like, optional
+        Grid [rad/s] (default :func:`margin_frequency_grid` of L).
+
+    Notes
+    -----
+    The margin judged at a frequency is the α of the smallest disk perturbation that puts a
+    closed-loop pole at jω: 1/σ̄(S - I/2) when one full complex block couples all channels,
+    1/μ(S - I/2) for independent channels (Seiler, Packard & Gahinet 2020, eq. 12). The
+    curves use the cheap scaled upper bound of μ, so they never overstate the margin.
+    """
+    loops = loop_systems(G, K, at)
+    sys = _as_control_ss(loops.L)
+    k = sys.noutputs
+    w = margin_frequency_grid(sys, omega_rps)
+    m = freqresp(as_state_space_data(loops.S), w) - 0.5 * np.eye(k)
+    with np.errstate(divide="ignore"):
+        full = 1.0 / singular_values(m)[:, 0]
+        indep = 1.0 / (np.abs(m[:, 0, 0]) if k == 1 else _cheap_mu_upper(m))
+    return DiskMarginCurve(str(at), np.asarray(w, float), full, indep)
 
 
 def multiloop_disk_margin(

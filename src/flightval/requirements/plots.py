@@ -8,11 +8,16 @@ import itertools
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from flightval.requirements.verdict import RequirementVerdict
 
-__all__ = ["plot_envelope_map", "worst_relative_margin"]
+if TYPE_CHECKING:
+    from flightval.requirements.disk_margins import DiskMarginCurve
+
+__all__ = ["plot_disk_margins", "plot_envelope_map", "worst_relative_margin"]
 
 _RED, _AMBER, _GREEN, _GREY = "#c62828", "#f9a825", "#2e7d32", "#9e9e9e"
 _LEVEL_COLOURS = {1: _GREEN, 2: _AMBER, 3: _RED}
@@ -164,5 +169,68 @@ def plot_envelope_map(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"envelope_map_{model}.png"
+    fig.savefig(out, pil_kwargs={"optimize": True})
+    return out
+
+
+def plot_disk_margins(
+    curves: Mapping[str, DiskMarginCurve],
+    alpha_required: float,
+    path: Path,
+    title: str,
+) -> Path:
+    """Disk gain margin over frequency at the loop points, against the required margin.
+
+    Each curve is the symmetric disk margin α(ω) (:func:`disk_margin_curve`) drawn as its gain
+    margin 20 log₁₀((2 + α)/(2 - α)) [dB] (Seiler, Packard & Gahinet 2020, eq. 4), blue at the
+    plant input, red at the output: the loop-independent bound of the first two curves (the
+    first model) solid with their full-complex companions dotted, further models dashed. The band below the required disk
+    (MIL-F-9490D ±6 dB as α = 2/3 by default, the scenario's ``disk_margin_alpha``) is shaded;
+    a curve entering it at some ω means a perturbation of that size destabilises the loop there.
+
+    Parameters
+    ----------
+    curves : label (e.g. "casadi input") -> curve
+    alpha_required : the required symmetric disk margin α [absolute]
+    path : PNG file to write
+    title : figure title
+    """
+    from matplotlib.figure import Figure
+
+    from flightval.requirements.disk_margins import disk_alpha_gain_db, disk_alpha_phase_deg
+
+    def gain_db(alpha: np.ndarray) -> np.ndarray:
+        a = np.clip(np.asarray(alpha, float), 0.0, 1.999)
+        return 20.0 * np.log10((2.0 + a) / (2.0 - a))
+
+    fig = Figure(figsize=(7.0, 2.9), dpi=72)
+    ax = fig.add_subplot(1, 1, 1)
+    req_db = disk_alpha_gain_db(alpha_required)
+    colours = {"input": "#1565c0", "output": "#c62828"}
+    lo = math.inf
+    for k, (label, c) in enumerate(curves.items()):
+        colour = colours.get(c.at, "#2e7d32")
+        first = k < 2  # the first model's curves solid, with their full-complex companions
+        li = gain_db(c.loop_independent_alpha)
+        ax.semilogx(c.omega_rps, li, "-" if first else "--", color=colour, lw=1.4, label=label)
+        if first:
+            fc = gain_db(c.full_complex_alpha)
+            ax.semilogx(c.omega_rps, fc, ":", color=colour, lw=0.9, label=f"{label} (full)")
+        lo = min(lo, float(np.nanmin(li)))
+    top = max(3.0 * req_db, 20.0)
+    ax.axhspan(0.0, req_db, color="#c62828", alpha=0.15, lw=0,
+               label=f"below α = {alpha_required:.3g} "
+               f"(±{req_db:.2f} dB, ±{disk_alpha_phase_deg(alpha_required):.1f}°)")  # fmt: skip
+    ax.set_ylim(0.0, top)
+    ax.set_xlabel("frequency ω [rad/s]")
+    ax.set_ylabel("disk gain margin [dB]")
+    ax.set_title(
+        title + (f" (lowest loop-independent {lo:.2f} dB)" if math.isfinite(lo) else ""), fontsize=9
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper left", fontsize=6, ncol=3, frameon=False)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, pil_kwargs={"optimize": True})
     return out

@@ -20,11 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from flightval.conventions import STATE_INDEX
+from flightval.conventions import OUTPUT_NAMES, STATE_INDEX
 from flightval.design.controller import LinearController
 from flightval.errors import CheckFailed, InputError
 from flightval.linearize import Linearization
 from flightval.lti import LinearSystem, close_loop
+from flightval.simulate.commands import Command
 from flightval.simulate.config import SURFACES, SimConfig, discretize_controller
 from flightval.turbulence import DrydenParameters, dryden_filter
 
@@ -100,24 +101,41 @@ def stationary_covariance(
     return 0.5 * (p + p.T), tuple(complex(x) for x in lam)
 
 
-def linear_gust_rms(
+@dataclass(frozen=True)
+class SampledLoop:
+    """The sampled closed loop of a nonlinear run, linearised (module docstring).
+
+    Attributes
+    ----------
+    loop : discrete closed loop at the controller period; inputs the controller's references
+        (deviations from trim) then the gust channels; outputs ``outputs``
+    outputs : measurements then the predicted signals (convention units)
+    states : plant states kept
+    gust_channels : gust inputs of the loop
+    """
+
+    loop: LinearSystem
+    outputs: tuple[str, ...]
+    states: tuple[str, ...]
+    gust_channels: tuple[str, ...]
+
+
+def sampled_loop(
     lin: Linearization,
     controller: LinearController,
-    params: DrydenParameters,
     cfg: SimConfig,
     *,
     states: tuple[str, ...] | None = None,
     gust_channels: tuple[str, ...] | None = None,
     signals: tuple[str, ...] = ("alpha", "q", "nz"),
-) -> LinearGustRms:
-    """Predicted steady-state RMS (gust only: no commands, no sensor noise) of ``signals``.
+) -> SampledLoop:
+    """The run's closed loop, sampled and linear: plant + actuators (ZOH), discrete controller.
 
     Parameters
     ----------
     lin : linear model at the run's trim (``Linearization``; B per degree of surface)
     controller : the controller of the run (its measurements must be in ``states`` or be
         model outputs)
-    params : Dryden parameters of the run's gust
     cfg : the run's settings (controller period, discretisation, actuator bandwidth)
     states : plant states kept in the linear model (others held at trim); default the
         longitudinal (vt, alpha, theta, q), plus (beta, phi, p, r) when the controller measures
@@ -126,7 +144,7 @@ def linear_gust_rms(
         states (at a symmetric trim the lateral channels do not reach alpha, q, nz linearly),
         of those the linear model has gust inputs for (``lin.wind_inputs``: JSBSim's
         linearisation has the translational channels only, as its runs receive)
-    signals : states or outputs whose RMS is predicted
+    signals : states or outputs the loop outputs beside the measurements
     """
     lateral = bool(LATERAL_SIGNALS & set(controller.measurements + controller.commands))
     if states is None:
@@ -140,10 +158,10 @@ def linear_gust_rms(
     cmd = list(controller.commands)
     surf_cmd = [c for c in cmd if c in SURFACES]
     na = len(surf_cmd)
-    for m in controller.measurements:
+    for m in (*controller.measurements, *signals):
         if m not in lin.outputs or (m in lin.states and m not in states):
             raise InputError(
-                f"linear gust check: measurement {m!r} is not in the kept states "
+                f"linear closed loop: signal {m!r} is not in the kept states "
                 f"{', '.join(states)} nor a model output"
             )
     T = cfg.dt_s
@@ -194,8 +212,33 @@ def linear_gust_rms(
     )
     ad, bd, cd, dd = discretize_controller(controller, T, cfg.discretisation)
     discrete = LinearSystem(ad, bd, cd, dd, (), controller.inputs, controller.outputs, T)
-    # u = K y_m, the references at zero: the closed loop's inputs are references then gusts
-    loop = close_loop(plant, discrete)
+    # u = K y_m: the closed loop's inputs are the references, then the gusts
+    return SampledLoop(close_loop(plant, discrete), outs, tuple(states), tuple(gust_channels))
+
+
+def linear_gust_rms(
+    lin: Linearization,
+    controller: LinearController,
+    params: DrydenParameters,
+    cfg: SimConfig,
+    *,
+    states: tuple[str, ...] | None = None,
+    gust_channels: tuple[str, ...] | None = None,
+    signals: tuple[str, ...] = ("alpha", "q", "nz"),
+) -> LinearGustRms:
+    """Predicted steady-state RMS (gust only: no commands, no sensor noise) of ``signals``.
+
+    Parameters
+    ----------
+    lin, controller, cfg, states, gust_channels, signals : as :func:`sampled_loop`
+    params : Dryden parameters of the run's gust
+    """
+    sl = sampled_loop(
+        lin, controller, cfg, states=states, gust_channels=gust_channels, signals=signals
+    )
+    loop, outs, gust_channels = sl.loop, sl.outputs, sl.gust_channels
+    T = cfg.dt_s
+    wi = list(gust_channels)
     filt = dryden_filter(params, lin.trim.x[STATE_INDEX["vt"]])
     gad, gqd = filt.discretize(T)
     ng = gad.shape[0]
@@ -214,4 +257,55 @@ def linear_gust_rms(
     for name in signals:
         row = full.C[outs.index(name)]
         rms[name] = float(np.sqrt(max(row @ P @ row, 0.0)))
-    return LinearGustRms(rms, tuple(states), tuple(gust_channels), marginal)
+    return LinearGustRms(rms, sl.states, tuple(gust_channels), marginal)
+
+
+def linear_command_response(
+    lin: Linearization,
+    controller: LinearController,
+    cfg: SimConfig,
+    commands: tuple[Command, ...] | list[Command],
+    *,
+    signals: tuple[str, ...] = ("alpha", "q", "nz", "beta", "phi"),
+) -> dict[str, np.ndarray]:
+    """The linear prediction of a calm-air command response, sample by sample.
+
+    The sampled closed loop (:func:`sampled_loop`) driven by the commands' reference
+    deviations (``flightval.simulate.commands.reference_sequence`` about zero) from the trim
+    at rest: x[k+1] = F x[k] + G r[k], y[k] = H x[k] + J r[k], at the run's controller period.
+
+    Parameters
+    ----------
+    lin : linear model at the run's trim
+    controller : the controller flown there
+    cfg : the run's settings (duration, controller period, actuators)
+    commands : the run's commands
+    signals : predicted signals; those the linear model lacks are left out
+
+    Returns
+    -------
+    dict : signal -> absolute value (trim + deviation) at t = k * dt_s, k < cfg.n_steps, in
+        the conventions' units (alpha, beta, phi [rad], q [rad/s], nz [g])
+    """
+    from flightval.simulate.commands import reference_sequence
+
+    have = tuple(s for s in signals if s in lin.outputs)
+    wanted = tuple(s for s in have if s not in lin.states or s in _kept_states(controller))
+    sl = sampled_loop(lin, controller, cfg, signals=wanted, gust_channels=())
+    refs = tuple(controller.references)
+    t_s = np.arange(cfg.n_steps) * cfg.dt_s
+    r = reference_sequence(tuple(commands), refs, np.zeros(len(refs)), t_s)
+    loop = sl.loop.select(inputs=[f"ref:{name}" for name in refs])
+    x = np.zeros(loop.A.shape[0])
+    y = np.empty((t_s.size, len(sl.outputs)))
+    for k in range(t_s.size):
+        y[k] = loop.C @ x + loop.D @ r[k]
+        x = loop.A @ x + loop.B @ r[k]
+    at_trim = {**lin.trim.state, **dict(zip(OUTPUT_NAMES, map(float, lin.trim.y), strict=True))}
+    return {s: at_trim[s] + y[:, sl.outputs.index(s)] for s in wanted}
+
+
+def _kept_states(controller: LinearController) -> tuple[str, ...]:
+    """The plant states :func:`sampled_loop` keeps by default for ``controller``."""
+    lateral = bool(LATERAL_SIGNALS & set(controller.measurements + controller.commands))
+    return LONGITUDINAL_CHECK_STATES + (LATERAL_CHECK_STATES if lateral else ())
