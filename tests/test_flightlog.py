@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from scipy.spatial.transform import Rotation
 
 from flightval.errors import InputError
@@ -50,7 +51,7 @@ def synthetic_channels(n: int, seed: int = 0) -> dict[str, dict[str, np.ndarray]
     fields["/sensors/noise"] = ("alpha_rad", "q_rps", "nz_g")
     out = {t: {f: rng.standard_normal(n) * 10.0 ** rng.integers(-8, 8) for f in fs}
            for t, fs in fields.items()}  # fmt: skip
-    # values whose decimal text is long or extreme must survive JSON too
+    # values whose decimal text is long or extreme (v1 wrote JSON text) survive bit for bit
     out["/aircraft/state"]["vt_fps"][:4] = [0.1 + 0.2, 5e-324, 1.7976931348623157e308, -0.0]
     return out
 
@@ -111,11 +112,13 @@ def test_streamed_write_equals_batch_write_and_streamed_read(tmp_path):
     assert [Path(d.path).name for d in iter_logs(tmp_path)] == ["b.mcap", "s.mcap"]
 
 
-def test_nan_is_written_as_null_and_read_back_as_nan(tmp_path):
-    ch = {"/aircraft/state": {"alpha_rad": np.array([0.1, math.nan, math.inf])}}
+def test_nan_and_infinity_are_stored_as_they_are(tmp_path):
+    values = np.array([0.1, math.nan, math.inf, -math.inf])
+    values[1:2].view(np.uint64)[0] |= 0xBEEF  # a NaN with a payload survives bit for bit
+    ch = {"/aircraft/state": {"alpha_rad": values}}
     log = read_log(write_run_log(tmp_path / "n.mcap", dt_s=0.01, channels=ch))
-    assert np.array_equal(log.topics["/aircraft/state"]["alpha_rad"], [0.1, np.nan, np.nan],
-                          equal_nan=True)  # fmt: skip
+    got = log.topics["/aircraft/state"]["alpha_rad"]
+    assert np.array_equal(got.view(np.uint64), values.view(np.uint64))
 
 
 def test_chunks_are_indexed_and_flushed_every_flush_period(tmp_path):
@@ -157,30 +160,33 @@ def test_pose_and_location_fix(tmp_path):
     path = tmp_path / "p.mcap"
     with RunLogWriter(path, dt_s=0.02, geodetic_origin=(45.0, 7.0, 100.0)) as w:
         w.write_sample(3, {"/aircraft/state": state})
-    with path.open("rb") as f:
-        reader = make_reader(f)
+    with path.open("rb") as f:  # decoded by the mcap project's own ROS 2 (CDR) decoder
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         msgs = {}
-        for schema, channel, message in reader.iter_messages(topics=[TOPIC_POSE, TOPIC_FIX]):
-            msgs.setdefault(channel.topic, []).append(
-                (schema.name, message, json.loads(message.data))
-            )
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+            topics=[TOPIC_POSE, TOPIC_FIX]
+        ):
+            msgs.setdefault(channel.topic, []).append((schema.name, message, decoded))
     (world_schema, _m0, world), (_s, m1, pose) = msgs[TOPIC_POSE]
-    assert world_schema == "foxglove.FrameTransform"
-    assert (world["parent_frame_id"], world["child_frame_id"]) == ("world", "ned")
-    assert m1.log_time == 3 * 20_000_000 and pose["timestamp"] == {"sec": 0, "nsec": 60_000_000}
+    assert world_schema == "foxglove_msgs/msg/FrameTransform"
+    assert (world.parent_frame_id, world.child_frame_id) == ("world", "ned")
+    assert m1.log_time == 3 * 20_000_000
+    assert (pose.timestamp.sec, pose.timestamp.nanosec) == (0, 60_000_000)
+    assert (pose.parent_frame_id, pose.child_frame_id) == ("ned", "aircraft")
     # independent reference: scipy's intrinsic z-y'-x'' rotation body -> NED
     ref = Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat()  # (x, y, z, w)
-    got = np.array([pose["rotation"][k] for k in "xyzw"])
+    got = np.array([getattr(pose.rotation, k) for k in "xyzw"])
     assert np.allclose(got, ref, atol=1e-12) or np.allclose(got, -ref, atol=1e-12)
-    assert pose["translation"] == pytest.approx(
-        {"x": north_ft * 0.3048, "y": 0.0, "z": -alt_ft * 0.3048}, abs=1e-9
-    )
+    t = pose.translation
+    assert (t.x, t.y, t.z) == pytest.approx((north_ft * 0.3048, 0.0, -alt_ft * 0.3048), abs=1e-9)
     schema_name, _m, fix = msgs[TOPIC_FIX][0]
-    assert schema_name == "foxglove.LocationFix"
+    assert schema_name == "foxglove_msgs/msg/LocationFix"
+    assert fix.frame_id == "aircraft" and (fix.timestamp.sec, fix.timestamp.nanosec) == (0, 6e7)
     # 1 nautical mile of latitude is about 1 arc minute (varies by 0.5 % with latitude)
-    assert fix["latitude"] - 45.0 == pytest.approx(1 / 60, rel=5e-3)
-    assert fix["longitude"] == pytest.approx(7.0, abs=1e-12)
-    assert fix["altitude"] == pytest.approx(100.0 + 304.8, abs=1e-9)
+    assert fix.latitude - 45.0 == pytest.approx(1 / 60, rel=5e-3)
+    assert fix.longitude == pytest.approx(7.0, abs=1e-12)
+    assert fix.altitude == pytest.approx(100.0 + 304.8, abs=1e-9)
+    assert list(fix.position_covariance) == [0.0] * 9 and fix.position_covariance_type == 0
 
 
 def test_log_file_name_is_safe_and_says_everything():

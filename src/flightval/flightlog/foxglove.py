@@ -1,4 +1,4 @@
-"""Foxglove side of run logs: JSON schemas of the Foxglove message types written, the
+"""Foxglove side of run logs: the JSON schema of the /events messages, the
 geodesy and quaternion helpers for /aircraft/pose and /aircraft/fix, and the Foxglove layout
 generator (:func:`foxglove_layout`)."""
 
@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import json
 import math
+from typing import TypeVar
+
+import numpy as np
 
 from flightval.flightlog.schema import (
     TOPIC_COMMAND,
@@ -19,42 +22,18 @@ from flightval.flightlog.schema import (
     TOPIC_SURFACE,
 )
 
+_F = TypeVar("_F", float, np.ndarray)
 _WGS84_A_M = 6378137.0
 _WGS84_E2 = 6.69437999014e-3
 
-# Compact JSON schemas of the Foxglove message types we write (field names and types as in
-# the foxglove schemas' jsonschema definitions; Foxglove recognises them by title).
+# JSON schema of the Foxglove message type written as JSON (/events; field names and types
+# as in the foxglove schemas' jsonschema definitions; Foxglove recognises it by its title).
+# /aircraft/pose and /aircraft/fix are ROS 2 CDR messages (:mod:`flightval.flightlog.cdr`).
 _TIME = {
     "type": "object",
     "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
 }
-_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
 _FOXGLOVE_SCHEMAS: dict[str, dict] = {
-    "foxglove.FrameTransform": {
-        "title": "foxglove.FrameTransform",
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "parent_frame_id": {"type": "string"},
-            "child_frame_id": {"type": "string"},
-            "translation": {**_VEC3, "title": "foxglove.Vector3"},
-            "rotation": {**_QUAT, "title": "foxglove.Quaternion"},
-        },
-    },
-    "foxglove.LocationFix": {
-        "title": "foxglove.LocationFix",
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "frame_id": {"type": "string"},
-            "latitude": {"type": "number"},
-            "longitude": {"type": "number"},
-            "altitude": {"type": "number"},
-            "position_covariance": {"type": "array", "items": {"type": "number"}},
-            "position_covariance_type": {"type": "integer"},
-        },
-    },
     "foxglove.Log": {
         "title": "foxglove.Log",
         "type": "object",
@@ -85,10 +64,25 @@ def euler_to_quaternion(phi_rad: float, theta_rad: float, psi_rad: float) -> tup
     return (x, y, z, w)
 
 
-def ned_to_geodetic(
-    north_m: float, east_m: float, origin: tuple[float, float, float]
-) -> tuple[float, float]:
-    """Latitude and longitude [deg] of a point north/east [m] of a geodetic origin.
+def euler_to_quaternions(
+    phi_rad: np.ndarray, theta_rad: np.ndarray, psi_rad: np.ndarray
+) -> np.ndarray:
+    """Quaternions (n, 4) as (x, y, z, w) of 3-2-1 Euler rotations body -> NED, vectorised
+    (the formula of :func:`euler_to_quaternion`)."""
+    cf, sf = np.cos(phi_rad / 2), np.sin(phi_rad / 2)
+    ct, st = np.cos(theta_rad / 2), np.sin(theta_rad / 2)
+    cp, sp = np.cos(psi_rad / 2), np.sin(psi_rad / 2)
+    out = np.empty((np.size(phi_rad), 4))
+    out[:, 0] = sf * ct * cp - cf * st * sp
+    out[:, 1] = cf * st * cp + sf * ct * sp
+    out[:, 2] = cf * ct * sp - sf * st * cp
+    out[:, 3] = cf * ct * cp + sf * st * sp
+    return out
+
+
+def ned_to_geodetic(north_m: _F, east_m: _F, origin: tuple[float, float, float]) -> tuple[_F, _F]:
+    """Latitude and longitude [deg] of points north/east [m] of a geodetic origin (floats or
+    arrays).
 
     Flat Earth about the origin with the WGS-84 meridian and prime-vertical radii of curvature
     M = a(1-e²)/(1-e² sin²φ)^1.5, N = a/(1-e² sin²φ)^0.5.
@@ -97,8 +91,9 @@ def ned_to_geodetic(
     s2 = math.sin(lat0) ** 2
     r_meridian = _WGS84_A_M * (1 - _WGS84_E2) / (1 - _WGS84_E2 * s2) ** 1.5
     r_normal = _WGS84_A_M / math.sqrt(1 - _WGS84_E2 * s2)
-    lat = origin[0] + math.degrees(north_m / r_meridian)
-    lon = origin[1] + math.degrees(east_m / (r_normal * math.cos(lat0)))
+    deg = 180.0 / math.pi
+    lat = origin[0] + (north_m / r_meridian) * deg
+    lon = origin[1] + (east_m / (r_normal * math.cos(lat0))) * deg
     return lat, lon
 
 

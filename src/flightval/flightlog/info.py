@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from flightval.flightlog import cdr
 from flightval.flightlog.reader import (
     _metadata,
     _step_time,
@@ -59,8 +60,18 @@ class LogInfo:
         return self.end_time_s - self.start_time_s
 
 
-def _schema_fields(schema) -> tuple[str, ...]:
-    if schema is None or schema.encoding != "jsonschema":
+def _schema_fields(schema, channel=None) -> tuple[str, ...]:
+    """Top-level field names of a JSON schema (v1) or ros2msg schema (v2); the flightval
+    names of a data channel whose names are not ROS 2 field names."""
+    if schema is None:
+        return ()
+    if schema.encoding == cdr.SCHEMA_ENCODING:
+        if channel is not None:
+            names = cdr.channel_field_names(schema.encoding, schema.data, channel.metadata)
+            if names is not None:
+                return names
+        return cdr.schema_fields(schema.encoding, schema.data)
+    if schema.encoding != "jsonschema":
         return ()
     try:
         return tuple(json.loads(schema.data).get("properties", {}))
@@ -93,7 +104,7 @@ def log_info(path: str | Path) -> LogInfo:
             ch.topic,
             summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "",
             int(counts.get(cid, 0)),
-            _schema_fields(summary.schemas.get(ch.schema_id)),
+            _schema_fields(summary.schemas.get(ch.schema_id), ch),
         )
         for cid, ch in sorted(summary.channels.items())
     )
@@ -177,7 +188,7 @@ def _streamed_info(path: Path) -> LogInfo:
             ch.topic,
             schemas[ch.schema_id].name if ch.schema_id in schemas else "",
             counts.get(cid, 0),
-            _schema_fields(schemas.get(ch.schema_id)),
+            _schema_fields(schemas.get(ch.schema_id), ch),
         )
         for cid, ch in sorted(channels.items())
     )

@@ -7,17 +7,19 @@ import dataclasses
 import json
 import math
 import struct
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from flightval.errors import InputError
+from flightval.flightlog import cdr, mcap_scan, reader_v2
 from flightval.flightlog.schema import (
     _LEVEL_NAMES,
     DATA_TOPICS,
     FOXGLOVE_TOPICS,
+    LOG_FORMAT,
     LOG_META_NAME,
     TOPIC_EVENTS,
     TOPIC_FIX,
@@ -110,7 +112,7 @@ def _open_seeking(path: Path):
     _check_magic(path)
     stream = path.open("rb")
     try:
-        reader = make_reader(stream)
+        reader = make_reader(stream, validate_crcs=True)
         summary = reader.get_summary()
     except (McapError, struct.error, ValueError, EOFError) as exc:
         stream.close()
@@ -144,6 +146,23 @@ def _decode_values(data: bytes) -> dict[str, float]:
     return {k: (math.nan if v is None else float(v)) for k, v in obj.items()}
 
 
+def _value_decoder(schema, channel) -> Callable[[bytes], dict[str, float]]:
+    """Decoder of a data channel's messages: JSON (v1) or flat float64 CDR (v2)."""
+    if channel.message_encoding == "json":
+        return _decode_values
+    names = None
+    if schema is not None and channel.message_encoding == cdr.MESSAGE_ENCODING:
+        names = cdr.channel_field_names(schema.encoding, schema.data, channel.metadata)
+    if names is None:
+        raise InputError(
+            f"topic {channel.topic}: message encoding {channel.message_encoding!r} with schema "
+            f"{getattr(schema, 'name', None)!r} is not a flightval data message (JSON, or CDR "
+            "of float64 fields)"
+        )
+    fields, n = names, len(names)
+    return lambda data: dict(zip(fields, cdr.decode_one(data, n), strict=True))
+
+
 def _decode_event(data: bytes, step: int, t_s: float) -> LogEvent:
     obj = json.loads(data)
     level = _LEVEL_NAMES.get(int(obj.get("level", 2)), "info")
@@ -170,15 +189,23 @@ def iter_log(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[
     with stream:
         dt_s, dt_ns = _time_base(_metadata(reader))
         wanted = None if topics is None else list(topics)
-        for _schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
+        decoders: dict[int, Callable[[bytes], dict[str, float]]] = {}
+        for schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
             if channel.topic in FOXGLOVE_TOPICS:
                 continue
+            decode = decoders.get(channel.id)
+            if decode is None:
+                decode = decoders[channel.id] = _value_decoder(schema, channel)
             step, t_s = _step_time(message.log_time, dt_s, dt_ns)
-            yield LogSample(channel.topic, step, t_s, _decode_values(message.data))
+            yield LogSample(channel.topic, step, t_s, decode(message.data))
 
 
 def read_log(path: str | Path, topics: Iterable[str] | None = None) -> LogData:
     """Read a run log into numpy arrays by topic and field.
+
+    A ``flightval-log/2`` file is read from its own records: each chunk decompressed once and
+    each channel's fixed-size CDR messages decoded with numpy. Other files (``flightval-log/1``
+    JSON logs, files of other writers) go through the mcap reader message by message.
 
     Parameters
     ----------
@@ -190,70 +217,83 @@ def read_log(path: str | Path, topics: Iterable[str] | None = None) -> LogData:
     InputError : not an MCAP file, truncated, no messages, or a requested topic missing
     """
     path = Path(path)
-    stream, reader, summary = _open_seeking(path)
-    with stream:
-        metadata = _metadata(reader)
-        dt_s, dt_ns = _time_base(metadata)
-        present = {ch.topic for ch in summary.channels.values()}
-        n_messages = summary.statistics.message_count if summary.statistics else None
-        if not present or n_messages == 0:
-            raise InputError(f"{path}: the log holds no messages")
-        wanted = None if topics is None else list(topics)
-        if wanted is not None:
-            missing = [t for t in wanted if t not in present]
-            if missing:
-                raise InputError(
-                    f"{path}: topic(s) {', '.join(missing)} not in the log; it has "
-                    f"{', '.join(sorted(present))}"
-                )
-        if wanted is None:
-            query = sorted(present - {TOPIC_POSE, TOPIC_FIX})
-        else:
-            query = [*wanted, TOPIC_EVENTS]
-        names: dict[str, tuple[str, ...]] = {}
-        rows: dict[str, list[tuple]] = {}
-        times: dict[str, list[int]] = {}
-        events: list[LogEvent] = []
-        # file order (flightval writes in time order); sorted by log time per topic below,
-        # which is much faster than the reader's merged log-time order
-        for _schema, channel, message in reader.iter_messages(topics=query, log_time_order=False):
-            topic = channel.topic
-            if topic == TOPIC_EVENTS:
-                step, t_s = _step_time(message.log_time, dt_s, dt_ns)
-                events.append(_decode_event(message.data, step, t_s))
-                continue
-            if topic in (TOPIC_POSE, TOPIC_FIX):
-                continue
-            obj = json.loads(message.data)
-            keys = names.setdefault(topic, tuple(obj))
-            if len(obj) != len(keys) or tuple(obj) != keys:
-                raise InputError(
-                    f"{path}: topic {topic} changes its fields at log time {message.log_time} ns"
-                )
-            rows.setdefault(topic, []).append(tuple(obj.values()))
-            times.setdefault(topic, []).append(message.log_time)
-        attachments = tuple(a.name for a in reader.iter_attachments())
-    if not rows:
+    _check_magic(path)
+    wanted = None if topics is None else list(topics)
+    buf = memoryview(path.read_bytes())
+    try:
+        scan = mcap_scan.scan(buf)
+        metadata = reader_v2.file_metadata(buf, scan)
+        if metadata.get(LOG_META_NAME, {}).get("format") == LOG_FORMAT:
+            present = {ch.topic for ch in scan.channels.values()}
+            _check_topics(path, present, scan.message_count, wanted)
+            raw, raw_events = reader_v2.read_channels(buf, scan, wanted)
+            dt_s, dt_ns = _time_base(metadata)
+            events = []
+            for log_time, data in raw_events:
+                step, t_s = _step_time(log_time, dt_s, dt_ns)
+                events.append(_decode_event(data, step, t_s))
+            columns = {t: (r.fields, r.log_time, r.values) for t, r in raw.items()}
+            return _log_data(path, metadata, columns, events, tuple(scan.attachments))
+    except mcap_scan.DamagedChunkError as exc:
+        raise InputError(
+            f"{path}: the MCAP file is damaged ({exc}); salvage its complete chunks with "
+            f"`flightval log recover {path} -o FIXED.mcap`"
+        ) from None
+    except (mcap_scan.ScanError, struct.error, UnicodeDecodeError, KeyError):
+        pass  # not a complete v2 file the fast path handles: the mcap reader decides
+    from mcap.exceptions import McapError
+    from zstandard import ZstdError
+
+    try:
+        return _read_with_mcap(path, wanted)
+    except InputError:
+        raise
+    except (McapError, ZstdError, struct.error, ValueError, EOFError) as exc:
+        raise InputError(
+            f"{path}: the MCAP file is damaged ({type(exc).__name__}: {exc}); salvage its "
+            f"complete chunks with `flightval log recover {path} -o FIXED.mcap`"
+        ) from None
+
+
+def _check_topics(
+    path: Path, present: set[str], n_messages: int | None, wanted: list[str] | None
+) -> None:
+    if not present or n_messages == 0:
+        raise InputError(f"{path}: the log holds no messages")
+    if wanted is not None:
+        missing = [t for t in wanted if t not in present]
+        if missing:
+            raise InputError(
+                f"{path}: topic(s) {', '.join(missing)} not in the log; it has "
+                f"{', '.join(sorted(present))}"
+            )
+
+
+def _log_data(
+    path: Path,
+    metadata: dict[str, dict[str, str]],
+    columns: Mapping[str, tuple[tuple[str, ...], np.ndarray, np.ndarray]],
+    events: list[LogEvent],
+    attachments: tuple[str, ...],
+) -> LogData:
+    """LogData from topic -> (field names, log times [ns] (sorted), values (n, n_fields))."""
+    if not columns:
         raise InputError(
             f"{path}: no data topics in the log (expected some of {', '.join(DATA_TOPICS)})"
         )
+    dt_s, dt_ns = _time_base(metadata)
     topics_out: dict[str, dict[str, np.ndarray]] = {}
     step_arrays: dict[str, np.ndarray] = {}
     time_s: dict[str, np.ndarray] = {}
-    for topic, table in rows.items():
-        log_time = np.asarray(times[topic], dtype=np.int64)
-        values = np.array(table, dtype=float).reshape(len(table), len(names[topic]))
-        if np.any(np.diff(log_time) < 0):
-            order = np.argsort(log_time, kind="stable")
-            log_time, values = log_time[order], values[order]
-        if dt_ns:
+    for topic, (names, log_time, values) in columns.items():
+        if dt_ns and dt_s is not None:
             step_arrays[topic] = log_time // dt_ns
             time_s[topic] = step_arrays[topic] * dt_s
         else:
             step_arrays[topic] = log_time
             time_s[topic] = log_time * 1e-9
         topics_out[topic] = {
-            name: np.ascontiguousarray(values[:, i]) for i, name in enumerate(names[topic])
+            name: np.ascontiguousarray(values[:, i]) for i, name in enumerate(names)
         }
     events.sort(key=lambda e: e.step)
     return LogData(
@@ -266,6 +306,61 @@ def read_log(path: str | Path, topics: Iterable[str] | None = None) -> LogData:
         events=tuple(events),
         attachments=attachments,
     )
+
+
+def _read_with_mcap(path: Path, wanted: list[str] | None) -> LogData:
+    """:func:`read_log` through the mcap reader (v1 JSON logs, other writers' files)."""
+    stream, reader, summary = _open_seeking(path)
+    with stream:
+        metadata = _metadata(reader)
+        dt_s, dt_ns = _time_base(metadata)
+        present = {ch.topic for ch in summary.channels.values()}
+        n_messages = summary.statistics.message_count if summary.statistics else None
+        _check_topics(path, present, n_messages, wanted)
+        if wanted is None:
+            query = sorted(present - {TOPIC_POSE, TOPIC_FIX})
+        else:
+            query = [*wanted, TOPIC_EVENTS]
+        names: dict[str, tuple[str, ...]] = {}
+        rows: dict[str, list[tuple]] = {}
+        times: dict[str, list[int]] = {}
+        events: list[LogEvent] = []
+        decoders: dict[int, Callable[[bytes], dict[str, float]]] = {}
+        # file order (flightval writes in time order); sorted by log time per topic below,
+        # which is much faster than the reader's merged log-time order
+        for schema, channel, message in reader.iter_messages(topics=query, log_time_order=False):
+            topic = channel.topic
+            if topic == TOPIC_EVENTS:
+                step, t_s = _step_time(message.log_time, dt_s, dt_ns)
+                events.append(_decode_event(message.data, step, t_s))
+                continue
+            if topic in (TOPIC_POSE, TOPIC_FIX):
+                continue
+            decode = decoders.get(channel.id)
+            if decode is None:  # JSON: null -> NaN by numpy below
+                decode = decoders[channel.id] = (
+                    json.loads
+                    if channel.message_encoding == "json"
+                    else _value_decoder(schema, channel)
+                )
+            obj = decode(message.data)
+            keys = names.setdefault(topic, tuple(obj))
+            if len(obj) != len(keys) or tuple(obj) != keys:
+                raise InputError(
+                    f"{path}: topic {topic} changes its fields at log time {message.log_time} ns"
+                )
+            rows.setdefault(topic, []).append(tuple(obj.values()))
+            times.setdefault(topic, []).append(message.log_time)
+        attachments = tuple(a.name for a in reader.iter_attachments())
+    columns = {}
+    for topic, table in rows.items():
+        log_time = np.asarray(times[topic], dtype=np.int64)
+        values = np.array(table, dtype=float).reshape(len(table), len(names[topic]))
+        if np.any(np.diff(log_time) < 0):
+            order = np.argsort(log_time, kind="stable")
+            log_time, values = log_time[order], values[order]
+        columns[topic] = (names[topic], log_time, values)
+    return _log_data(path, metadata, columns, events, attachments)
 
 
 def find_logs(paths: Iterable[str | Path]) -> list[Path]:

@@ -4,14 +4,25 @@ levels, unit constants and :func:`log_file_name` (the format is described in
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Literal
 
 from flightval.errors import InputError
 from flightval.paths import safe_component
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
-LOG_FORMAT = "flightval-log/1"
+LOG_FORMAT = "flightval-log/2"
+#: The first format: one JSON message per sample per topic (still read).
+LOG_FORMAT_V1 = "flightval-log/1"
 LOG_META_NAME = "flightval_log"
+
+#: What a run log holds: "full" (every topic at every sample, pose and fix) or "summary"
+#: (/aircraft/state and /aircraft/outputs at <= 10 Hz, events, metadata).
+LogMode = Literal["full", "summary"]
+LOG_MODES: tuple[str, ...] = ("full", "summary")
+#: Highest sample rate of the state record of a "summary" log [Hz].
+SUMMARY_RATE_HZ = 10.0
 
 TOPIC_STATE = "/aircraft/state"
 TOPIC_OUTPUTS = "/aircraft/outputs"
@@ -65,6 +76,11 @@ _LEVEL_NAMES: dict[int, str] = {
 }
 
 FT2M = 0.3048
+
+
+def summary_decimation(dt_s: float) -> int:
+    """Every how many samples a "summary" log keeps one: ``ceil(0.1 s / dt_s)`` (at least 1)."""
+    return max(1, math.ceil(1.0 / (SUMMARY_RATE_HZ * dt_s) - 1e-9))
 
 
 def log_file_name(scenario: str, point: str, model: str, seed: int | str) -> str:

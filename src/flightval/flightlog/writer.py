@@ -1,11 +1,17 @@
-"""Writing run logs: :class:`RunLogWriter` and :func:`write_run_log` (the "run" metadata record
-is :func:`flightval.flightlog.metadata.run_metadata`)."""
+"""Writing run logs (format ``flightval-log/2``): :class:`RunLogWriter` and
+:func:`write_run_log` (the "run" metadata record is
+:func:`flightval.flightlog.metadata.run_metadata`).
+
+Messages are ROS 2 CDR (:mod:`flightval.flightlog.cdr`) built by numpy a whole run or chunk
+at a time and written as blocks by :class:`flightval.flightlog.mcap_file.McapFileWriter`.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO, Literal
 
@@ -13,38 +19,32 @@ import numpy as np
 
 from flightval import __version__
 from flightval.errors import InputError
-from flightval.flightlog.foxglove import (
-    _FOXGLOVE_SCHEMAS,
-    euler_to_quaternion,
-    ned_to_geodetic,
-)
+from flightval.flightlog import cdr
+from flightval.flightlog.encode import POSE_FIELDS, Series, event_block, fixed_series, pose_series
+from flightval.flightlog.foxglove import _FOXGLOVE_SCHEMAS
+from flightval.flightlog.mcap_file import McapFileWriter, MessageBlock
 from flightval.flightlog.schema import (
     EVENT_LEVELS,
-    FT2M,
     LOG_FORMAT,
     LOG_META_NAME,
+    LOG_MODES,
     TOPIC_EVENTS,
     TOPIC_FIX,
+    TOPIC_OUTPUTS,
     TOPIC_POSE,
     TOPIC_STATE,
+    LogMode,
+    summary_decimation,
 )
 from flightval.serialize import to_jsonable
 
-
-def _num(value: float) -> str:
-    """JSON text of a float that reads back bit-exactly (non-finite -> null)."""
-    v = float(value)
-    return repr(v) if math.isfinite(v) else "null"
+_SUMMARY_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS)
 
 
-def _stamp(t_ns: int) -> dict[str, int]:
-    sec, nsec = divmod(int(t_ns), 1_000_000_000)
-    return {"sec": sec, "nsec": nsec}
-
-
-# --------------------------------------------------------------------------------------------
-# Writing
-# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Topic:
+    channel_id: int
+    fields: tuple[str, ...]
 
 
 class RunLogWriter:
@@ -57,9 +57,12 @@ class RunLogWriter:
     metadata : MCAP metadata records, name -> {key: value} (non-str values are JSON-encoded)
     flush_every_s : end a chunk at least this often [s of simulated time]
     geodetic_origin : (lat_deg, lon_deg, alt_m) of north = east = alt = 0; adds /aircraft/fix
+    mode : "full" (every topic, pose, fix) or "summary" (/aircraft/state and /aircraft/outputs
+        at every ``ceil(0.1 s / dt_s)``-th step only, no pose or fix; events as given)
 
-    The file is finished (summary and footer written) on leaving the ``with`` block, also on an
-    exception or KeyboardInterrupt, after an "error" event naming the exception.
+    Samples are buffered and encoded a chunk at a time. The file is finished (summary and
+    footer written) on leaving the ``with`` block, also on an exception or KeyboardInterrupt,
+    after an "error" event naming the exception.
     """
 
     def __init__(
@@ -70,9 +73,8 @@ class RunLogWriter:
         metadata: Mapping[str, Mapping[str, Any]] | None = None,
         flush_every_s: float = 2.0,
         geodetic_origin: tuple[float, float, float] | None = None,
+        mode: LogMode = "full",
     ) -> None:
-        from mcap.writer import CompressionType, IndexType, Writer
-
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise InputError(f"dt_s = {dt_s!r}: the sample time must be a positive number [s]")
         self.dt_ns = round(dt_s * 1e9)
@@ -80,6 +82,8 @@ class RunLogWriter:
             raise InputError(f"dt_s = {dt_s!r}: below 1 ns, the log time resolution")
         if not (math.isfinite(flush_every_s) and flush_every_s > 0):
             raise InputError(f"flush_every_s = {flush_every_s!r}: must be a positive number [s]")
+        if mode not in LOG_MODES:
+            raise InputError(f"log mode {mode!r}: allowed are {', '.join(LOG_MODES)}")
         if geodetic_origin is not None and (
             len(geodetic_origin) != 3 or not abs(float(geodetic_origin[0])) < 90.0
         ):
@@ -90,35 +94,33 @@ class RunLogWriter:
         self.path = Path(path)
         self.dt_s = float(dt_s)
         self.flush_every_s = float(flush_every_s)
+        self.mode: LogMode = mode
+        self.decimation = 1 if mode == "full" else summary_decimation(self.dt_s)
         self._flush_steps = max(1, math.floor(flush_every_s / dt_s + 1e-9))
-        self.geodetic_origin: tuple[float, float, float] | None = (
-            None
-            if geodetic_origin is None
-            else (
-                float(geodetic_origin[0]),
-                float(geodetic_origin[1]),
-                float(geodetic_origin[2]),
-            )
-        )
+        self.geodetic_origin: tuple[float, float, float] | None = None
+        if geodetic_origin is not None:
+            lat, lon, alt = (float(v) for v in geodetic_origin)
+            self.geodetic_origin = (lat, lon, alt)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = self.path.open("wb")
-        self._writer = Writer(
-            self._stream, compression=CompressionType.ZSTD, index_types=IndexType.ALL
-        )
-        self._writer.start(profile="", library=f"flightval {__version__}")
-        self._channels: dict[str, tuple[int, tuple[str, ...], str]] = {}
-        self._schemas: dict[str, int] = {}
+        self._file = McapFileWriter(self._stream, library=f"flightval {__version__}")
+        self._topics: dict[str, _Topic] = {}
+        self._extra: dict[str, int] = {}  # pose, fix, events channels
+        self._rows: dict[str, list[tuple[float, ...]]] = {}
+        self._row_steps: dict[str, list[int]] = {}
+        self._events: list[tuple[int, str, str]] = []
         self._last_step = -1
         self._flush_anchor = 0
         self._last_flush_step = -1
         self._pose_started = False
         self._closed = False
-        self.message_count = 0
         log_meta = {
             "format": LOG_FORMAT,
             "dt_s": repr(self.dt_s),
             "dt_ns": str(self.dt_ns),
             "flush_every_s": repr(self.flush_every_s),
+            "mode": mode,
+            "decimation": str(self.decimation),
             "flightval_version": __version__,
         }
         if self.geodetic_origin is not None:
@@ -127,7 +129,7 @@ class RunLogWriter:
             self.add_metadata(LOG_META_NAME, log_meta)
             for name, record in (metadata or {}).items():
                 self.add_metadata(name, record)
-            self._writer.flush()
+            self._file.flush()
         except BaseException:
             self.close()
             raise
@@ -151,9 +153,17 @@ class RunLogWriter:
             return
         self._closed = True
         try:
-            self._writer.finish()
+            try:
+                self._emit_buffer()
+            finally:
+                self._file.finish()
         finally:
             self._stream.close()
+
+    @property
+    def message_count(self) -> int:
+        """Messages in the chunks written so far."""
+        return self._file.n_messages
 
     @property
     def last_flush_step(self) -> int:
@@ -172,7 +182,7 @@ class RunLogWriter:
         record = {
             str(k): v if isinstance(v, str) else json.dumps(to_jsonable(v)) for k, v in data.items()
         }
-        self._writer.add_metadata(name, record)
+        self._file.add_metadata(name, record)
 
     def add_attachment(
         self, name: str, data: bytes | str | Mapping | list, media_type: str = "application/json"
@@ -186,55 +196,46 @@ class RunLogWriter:
         else:
             blob = json.dumps(to_jsonable(data)).encode()
         t_ns = max(self._last_step, 0) * self.dt_ns
-        self._writer.add_attachment(
-            create_time=t_ns, log_time=t_ns, name=name, media_type=media_type, data=blob
-        )
+        self._file.add_attachment(name, media_type, blob, log_time=t_ns, create_time=t_ns)
 
     def _check_open(self) -> None:
         if self._closed:
             raise ValueError(f"{self.path}: the log writer is already closed")
 
-    def _schema_id(self, title: str, schema: dict) -> int:
-        if title not in self._schemas:
-            self._schemas[title] = self._writer.register_schema(
-                name=title, encoding="jsonschema", data=json.dumps(schema).encode()
-            )
-        return self._schemas[title]
-
-    def _data_channel(
-        self, topic: str, fields: tuple[str, ...]
-    ) -> tuple[int, tuple[str, ...], str]:
-        known = self._channels.get(topic)
+    def _data_topic(self, topic: str, fields: tuple[str, ...]) -> _Topic:
+        known = self._topics.get(topic)
         if known is not None:
             return known
         if not topic.startswith("/") or not fields:
             raise InputError(f"topic {topic!r}: topics start with '/' and carry at least one field")
-        title = "flightval" + topic.replace("/", ".")
-        schema = {
-            "title": title,
-            "type": "object",
-            "properties": {f: {"type": ["number", "null"]} for f in fields},
-        }
-        channel_id = self._writer.register_channel(
-            topic=topic, message_encoding="json", schema_id=self._schema_id(title, schema)
+        ros = cdr.ros_field_names(fields)
+        sid = self._file.add_schema(
+            cdr.data_schema_name(topic), cdr.SCHEMA_ENCODING, cdr.data_schema_text(ros).encode()
         )
-        template = "{" + ",".join(f"{json.dumps(f)}:%s" for f in fields) + "}"
-        self._channels[topic] = (channel_id, fields, template)
-        return self._channels[topic]
+        meta = {} if ros == fields else {cdr.FIELDS_KEY: json.dumps(list(fields))}
+        cid = self._file.add_channel(topic, cdr.MESSAGE_ENCODING, sid, meta)
+        self._topics[topic] = _Topic(cid, fields)
+        return self._topics[topic]
 
-    def _foxglove_channel(self, topic: str, schema_name: str) -> int:
-        known = self._channels.get(topic)
+    def _extra_channel(self, topic: str) -> int:
+        known = self._extra.get(topic)
         if known is None:
-            sid = self._schema_id(schema_name, _FOXGLOVE_SCHEMAS[schema_name])
-            cid = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-            known = self._channels[topic] = (cid, (), "")
-        return known[0]
-
-    def _put(self, channel_id: int, t_ns: int, payload: bytes) -> None:
-        self._writer.add_message(
-            channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=payload, sequence=0
-        )
-        self.message_count += 1
+            if topic == TOPIC_EVENTS:
+                schema = _FOXGLOVE_SCHEMAS["foxglove.Log"]
+                sid = self._file.add_schema(
+                    "foxglove.Log", "jsonschema", json.dumps(schema).encode()
+                )
+                known = self._file.add_channel(topic, "json", sid)
+            else:
+                name, text = (
+                    (cdr.FRAME_TRANSFORM_SCHEMA, cdr.FRAME_TRANSFORM_TEXT)
+                    if topic == TOPIC_POSE
+                    else (cdr.LOCATION_FIX_SCHEMA, cdr.LOCATION_FIX_TEXT)
+                )
+                sid = self._file.add_schema(name, cdr.SCHEMA_ENCODING, text.encode())
+                known = self._file.add_channel(topic, cdr.MESSAGE_ENCODING, sid)
+            self._extra[topic] = known
+        return known
 
     def _advance(self, step: int) -> int:
         step = int(step)
@@ -246,17 +247,86 @@ class RunLogWriter:
         self._last_step = step
         return step
 
-    def _maybe_flush(self, step: int) -> None:
-        if step - self._flush_anchor >= self._flush_steps:
-            self._writer.flush()
-            self._flush_anchor = self._last_flush_step = step
-
     def flush(self) -> None:
         """End the current chunk now and push it to the file."""
         self._check_open()
-        self._writer.flush()
+        self._emit_buffer()
         self._flush_anchor = max(self._last_step, 0)
         self._last_flush_step = self._last_step
+
+    # encoding ---------------------------------------------------------------------------------
+    def _series(self, steps: np.ndarray, columns: Mapping[str, np.ndarray]) -> list[Series]:
+        """Encoded messages of the data topics (topic -> (n, n_fields) values at ``steps``)
+        and, from /aircraft/state, of /aircraft/pose and /aircraft/fix."""
+        out = [
+            fixed_series(self._topics[t].channel_id, steps, self.dt_ns, cdr.encode_data(v))
+            for t, v in columns.items()
+        ]
+        state = self._topics.get(TOPIC_STATE)
+        if (
+            self.mode == "full"
+            and state is not None
+            and TOPIC_STATE in columns
+            and set(POSE_FIELDS) <= set(state.fields)
+        ):
+            origin = self.geodetic_origin
+            series = pose_series(
+                steps,
+                state.fields,
+                columns[TOPIC_STATE],
+                self.dt_ns,
+                pose_channel=self._extra_channel(TOPIC_POSE),
+                fix_channel=None if origin is None else self._extra_channel(TOPIC_FIX),
+                origin=origin,
+                with_world=not self._pose_started,
+            )
+            self._pose_started = self._pose_started or bool(series)
+            out += series
+        return out
+
+    def _event_block(self, events: list[tuple[int, str, str]]) -> MessageBlock:
+        return event_block(self._extra_channel(TOPIC_EVENTS), events, self.dt_ns)
+
+    def _write_chunks(
+        self, series: list[Series], events: list[tuple[int, str, str]], start: int
+    ) -> None:
+        """Chunks of ``flush_steps`` steps from ``start`` (events before it go in the first)."""
+        windows: set[int] = set()
+        for s in series:  # every window between a series' first and last step
+            if s.steps.size:
+                first, last = ((int(s.steps[i]) - start) // self._flush_steps for i in (0, -1))
+                windows.update(range(first, last + 1))
+        windows.update(max(0, (step - start) // self._flush_steps) for step, _l, _t in events)
+        order = sorted(windows)
+        bounds = start + self._flush_steps * np.array([(w, w + 1) for w in order], dtype=np.int64)
+        cuts = [s.cut(bounds.reshape(-1, 2)) for s in series]
+        ei = 0
+        for k, hi in enumerate(bounds.reshape(-1, 2)[:, 1].tolist()):
+            blocks = [c[k] for c in cuts]
+            ej = ei
+            while ej < len(events) and events[ej][0] < hi:
+                ej += 1
+            if ej > ei:
+                blocks.append(self._event_block(events[ei:ej]))
+            ei = ej
+            self._file.write_chunk(blocks)
+        self._file.flush()
+
+    def _emit_buffer(self) -> None:
+        """Encode the buffered samples and events as one chunk."""
+        if not self._rows and not self._events:
+            return
+        series: list[Series] = []
+        for topic, rows in self._rows.items():
+            steps = np.asarray(self._row_steps[topic], dtype=np.int64)
+            series += self._series(steps, {topic: np.array(rows, dtype=np.float64)})
+        events = self._events
+        self._rows, self._row_steps, self._events = {}, {}, []
+        blocks = [s.block for s in series]
+        if events:
+            blocks.append(self._event_block(events))
+        self._file.write_chunk(blocks)
+        self._file.flush()
 
     # samples and events ----------------------------------------------------------------------
     def write_sample(self, step: int, messages: Mapping[str, Mapping[str, float]]) -> None:
@@ -269,13 +339,15 @@ class RunLogWriter:
         """
         self._check_open()
         step = self._advance(step)
-        t_ns = step * self.dt_ns
+        keep = self.mode == "full" or step % self.decimation == 0
         for topic, values in messages.items():
-            if not values:  # e.g. a controller without states: no channel
+            if not values or not keep:  # e.g. a controller without states: no channel
                 continue
-            channel_id, fields, template = self._data_channel(topic, tuple(values))
+            if self.mode == "summary" and topic not in _SUMMARY_TOPICS:
+                continue
+            fields = self._data_topic(topic, tuple(values)).fields
             try:
-                text = template % tuple(_num(values[f]) for f in fields)
+                row = tuple(float(values[f]) for f in fields)
             except KeyError as exc:
                 raise InputError(
                     f"topic {topic}: field {exc.args[0]!r} missing at step {step}; "
@@ -286,53 +358,11 @@ class RunLogWriter:
                 raise InputError(
                     f"topic {topic}: fields {extra} at step {step} not in its first sample"
                 )
-            self._put(channel_id, t_ns, text.encode())
-        state = messages.get(TOPIC_STATE)
-        if state is not None:
-            self._write_pose(t_ns, state)
-        self._maybe_flush(step)
-
-    def _write_pose(self, t_ns: int, state: Mapping[str, float]) -> None:
-        try:
-            north, east, alt = (float(state[k]) for k in ("north_ft", "east_ft", "alt_ft"))
-            phi, theta, psi = (float(state[k]) for k in ("phi_rad", "theta_rad", "psi_rad"))
-        except KeyError:
-            return
-        if not all(math.isfinite(v) for v in (north, east, alt, phi, theta, psi)):
-            return
-        cid = self._foxglove_channel(TOPIC_POSE, "foxglove.FrameTransform")
-        if not self._pose_started:
-            self._pose_started = True
-            world = {
-                "timestamp": _stamp(0),
-                "parent_frame_id": "world",
-                "child_frame_id": "ned",
-                "translation": {"x": 0.0, "y": 0.0, "z": 0.0},
-                "rotation": {"x": 1.0, "y": 0.0, "z": 0.0, "w": 0.0},
-            }
-            self._put(cid, t_ns, json.dumps(world).encode())
-        qx, qy, qz, qw = euler_to_quaternion(phi, theta, psi)
-        pose = {
-            "timestamp": _stamp(t_ns),
-            "parent_frame_id": "ned",
-            "child_frame_id": "aircraft",
-            "translation": {"x": north * FT2M, "y": east * FT2M, "z": -alt * FT2M},
-            "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
-        }
-        self._put(cid, t_ns, json.dumps(pose).encode())
-        if self.geodetic_origin is not None:
-            lat, lon = ned_to_geodetic(north * FT2M, east * FT2M, self.geodetic_origin)
-            fix = {
-                "timestamp": _stamp(t_ns),
-                "frame_id": "aircraft",
-                "latitude": lat,
-                "longitude": lon,
-                "altitude": self.geodetic_origin[2] + alt * FT2M,
-                "position_covariance": [0.0] * 9,
-                "position_covariance_type": 0,
-            }
-            fid = self._foxglove_channel(TOPIC_FIX, "foxglove.LocationFix")
-            self._put(fid, t_ns, json.dumps(fix).encode())
+            self._rows.setdefault(topic, []).append(row)
+            self._row_steps.setdefault(topic, []).append(step)
+        if step - self._flush_anchor >= self._flush_steps:
+            self._emit_buffer()
+            self._flush_anchor = self._last_flush_step = step
 
     def event(self, step: int, level: str, text: str) -> None:
         """Write an event as a ``foxglove.Log`` on /events; "error" events are flushed at once.
@@ -347,17 +377,7 @@ class RunLogWriter:
         if level not in EVENT_LEVELS:
             raise InputError(f"event level {level!r}: allowed are {', '.join(EVENT_LEVELS)}")
         step = self._advance(step)
-        t_ns = step * self.dt_ns
-        cid = self._foxglove_channel(TOPIC_EVENTS, "foxglove.Log")
-        message = {
-            "timestamp": _stamp(t_ns),
-            "level": EVENT_LEVELS[level],
-            "message": str(text),
-            "name": "flightval",
-            "file": "",
-            "line": 0,
-        }
-        self._put(cid, t_ns, json.dumps(message).encode())
+        self._events.append((step, level, str(text)))
         if level == "error":
             self.flush()
 
@@ -369,18 +389,23 @@ class RunLogWriter:
     ) -> int:
         """Write whole time histories: sample ``i`` of every array goes to step ``start_step + i``.
 
+        The whole history is encoded at once (numpy) and written in chunks of
+        ``flush_every_s``. In "summary" mode only /aircraft/state and /aircraft/outputs are
+        written, at every ``decimation``-th sample.
+
         Parameters
         ----------
         channels : topic -> field -> 1-D array, all of the same length n
         start_step : step of the first sample
-        events : (t_s, level, text) written in time order between the samples, at step
-            ``round(t_s / dt_s)``
+        events : (t_s, level, text) at step ``round(t_s / dt_s)`` (not before the last step
+            written)
 
         Returns
         -------
-        int : number of samples written
+        int : number of samples given
         """
-        columns: dict[str, tuple[tuple[str, ...], list[list[float]]]] = {}
+        self._check_open()
+        columns: dict[str, np.ndarray] = {}
         n = None
         for topic, fields in channels.items():
             names = tuple(fields)
@@ -397,26 +422,42 @@ class RunLogWriter:
                     raise InputError(
                         f"channels[{topic!r}][{name!r}]: {arr.size} samples, others have {n}"
                     )
-                cols.append(arr.tolist())
-            columns[topic] = (names, cols)
+                cols.append(arr)
+            if self.mode == "summary" and topic not in _SUMMARY_TOPICS:
+                continue
+            known = self._topics.get(topic)
+            if known is not None and known.fields != names:
+                raise InputError(
+                    f"topic {topic}: fields {', '.join(names)} differ from its first sample's "
+                    f"{', '.join(known.fields)}"
+                )
+            self._data_topic(topic, names)
+            columns[topic] = np.column_stack(cols)
         n = n or 0
         pending = sorted(
-            ((self._event_step(t), level, text) for t, level, text in events),
+            ((self._event_step(t), level, str(text)) for t, level, text in events),
             key=lambda e: e[0],
         )
-        ei = 0
-        for i in range(n):
-            step = start_step + i
-            while ei < len(pending) and pending[ei][0] <= step:
-                self.event(max(pending[ei][0], self._last_step), pending[ei][1], pending[ei][2])
-                ei += 1
-            sample = {
-                topic: dict(zip(names, (c[i] for c in cols), strict=True))
-                for topic, (names, cols) in columns.items()
-            }
-            self.write_sample(step, sample)
-        for step, level, text in pending[ei:]:
-            self.event(max(step, self._last_step), level, text)
+        for _step, level, _text in pending:
+            if level not in EVENT_LEVELS:
+                raise InputError(f"event level {level!r}: allowed are {', '.join(EVENT_LEVELS)}")
+        if n and (start_step < 0 or start_step < self._last_step):
+            raise ValueError(
+                f"start_step {start_step}: steps must be non-negative and non-decreasing "
+                f"(last written {self._last_step})"
+            )
+        self._emit_buffer()
+        floor = max(self._last_step, 0)
+        pending = [(max(s, floor), lv, tx) for s, lv, tx in pending]
+        k = self.decimation
+        index = np.arange(0, n, k)
+        steps = (start_step + index).astype(np.int64)
+        series = self._series(steps, {t: v[index] if k > 1 else v for t, v in columns.items()})
+        self._write_chunks(series, pending, start_step)
+        ends = ([int(steps[-1])] if steps.size else []) + [e[0] for e in pending[-1:]]
+        self._last_step = max([self._last_step, *ends])
+        self._flush_anchor = max(self._last_step, 0)
+        self._last_flush_step = self._last_step
         return n
 
     def _event_step(self, t_s: float) -> int:
@@ -433,10 +474,14 @@ def write_run_log(
     attachments: Mapping[str, bytes | str | Mapping | list] | None = None,
     flush_every_s: float = 2.0,
     geodetic_origin: tuple[float, float, float] | None = None,
+    mode: LogMode = "full",
 ) -> Path:
     """Write a whole run (time histories, events, metadata, attachments) to one MCAP file.
 
-    Returns the path written. See :class:`RunLogWriter` for the parameters.
+    ``mode="summary"`` keeps metadata, events and attachments as given and, of the time
+    histories, /aircraft/state and /aircraft/outputs at <= 10 Hz (every
+    ``ceil(0.1 s / dt_s)``-th sample), without pose or fix. Returns the path written. See
+    :class:`RunLogWriter` for the parameters.
     """
     with RunLogWriter(
         path,
@@ -444,6 +489,7 @@ def write_run_log(
         metadata=metadata,
         flush_every_s=flush_every_s,
         geodetic_origin=geodetic_origin,
+        mode=mode,
     ) as writer:
         for name, blob in (attachments or {}).items():
             writer.add_attachment(name, blob)
