@@ -1,27 +1,43 @@
-"""Benchmark: a 6 x 4 gain schedule designed and checked with 1 worker and with 2 workers.
+"""Benchmark: gain schedules designed and checked with 1 worker and with 2 workers, beside what
+the machine gives two processes.
 
 The work of ``flightval schedule`` on a scenario with both F-16 controllers (pitch-rate CAS by
-LQ output feedback and the lateral turn coordinator by LQG/LTR) over VT 400..900 ft/s x
-altitude 0..15000 ft: trim, linearise and design at every node, every neighbour pair checked
-both ways with the midpoint trimmed, the CasADi-vs-JSBSim model-form check at every node,
-default frequency grid, no refinement (so the work does not depend on the outcome).
-``workers=1`` runs in this process; ``workers=2`` is one spawn ``ProcessPoolExecutor`` for both
-schedules, its start-up (imports and model builds in each worker) included in the time. The
-results of the two runs are compared: identical for everything from the CasADi model, to 1e-6
-relative for the JSBSim model-form numbers.
+LQ output feedback and the lateral turn coordinator by LQG/LTR): trim, linearise and design at
+every node, every neighbour pair checked both ways with the midpoint trimmed, the
+CasADi-vs-JSBSim model-form check at every node, default frequency grid, no refinement (so the
+work does not depend on the outcome), on two grids:
 
-Run: ``python benchmarks/bench_schedule.py``. Last line:
-``RESULT speedup=<1 worker / 2 workers> seconds=<2 workers>``.
+* 6 x 4: VT 400..900 ft/s (100 ft/s) x altitude 0..15000 ft (5000 ft);
+* 12 x 6: VT 400..950 ft/s (50 ft/s) x altitude 0..15000 ft (3000 ft).
+
+``workers=1`` runs in this process (with one BLAS thread, as the workers); ``workers=2`` is
+one spawn ``ProcessPoolExecutor`` (``flightval.schedule.make_executor``: one BLAS thread per
+worker, models built once per worker) for both schedules, run together (``run_schedules``),
+its start-up (imports and model builds in each worker) included in the time. The results of
+the two runs are compared: identical for everything from the CasADi model, to 1e-6 relative
+for the JSBSim model-form numbers.
+
+The machine's capacity (``benchmarks/capacity.py``) is measured on the same kind of work
+(:func:`node_work`: designs at four nodes, a pair check and a model-form check, in 2 spawned
+processes together vs 1 alone, one BLAS thread each, best of 2), before and after the timed
+runs (``capacity_2p`` is the mean): read the speed-ups against it, not against 2.
+
+Run: ``python benchmarks/bench_schedule.py`` (both grids, about 3 minutes on 2 idle cores;
+``--quick``: the 6 x 4 grid only, speedup_12x6=nan). Last line:
+``RESULT speedup_6x4=<1 worker / 2 workers> speedup_12x6=<same> capacity_2p=<machine>
+seconds=<2 workers, 6x4> speedup=<speedup_6x4>``.
 """
 
 from __future__ import annotations
 
+import argparse
+import math
 import os
 import sys
 import time
 from dataclasses import replace
 
-from flightval.schedule import ScheduleSettings, make_executor, run_schedule
+from flightval.schedule import ScheduleSettings, make_executor, run_schedules
 from flightval.serialize import to_jsonable
 
 BASE = ScheduleSettings(
@@ -32,13 +48,36 @@ BASE = ScheduleSettings(
     model_form=True,
 )
 SETTINGS = (BASE, replace(BASE, recipe="lateral_ltr"))
+LARGE = tuple(
+    replace(
+        s,
+        vt_fps=tuple(400.0 + 50.0 * k for k in range(12)),
+        alt_ft=tuple(3000.0 * k for k in range(6)),
+    )
+    for s in SETTINGS
+)
 
 
-def timed(workers: int):
+def node_work() -> None:
+    """The capacity probe: one schedule's work in small (designs at four nodes of a VT column,
+    a pair check and a model-form check), about 1.5 s on one core."""
+    from flightval.schedule.check import check_pair, model_form_point
+    from flightval.schedule.points import design_batch
+    from flightval.schedule.refine import base_spec
+
+    s = SETTINGS[1]
+    base = base_spec(s)
+    nodes = design_batch({**base, "points": [(500.0, a) for a in BASE.alt_ft], "warm": None})
+    extra = {"omega_rps": s.omega_rps}
+    check_pair({**base, **extra, "i": nodes[0].point_data(), "j": nodes[1].point_data()})
+    model_form_point({**base, **extra, "point": nodes[0].point_data()})
+
+
+def timed(settings: tuple[ScheduleSettings, ...], workers: int):
     t0 = time.perf_counter()
     executor = make_executor(workers, models=("casadi", "jsbsim")) if workers > 1 else None
     try:
-        results = [run_schedule(s, executor=executor) for s in SETTINGS]
+        results = run_schedules(settings, executor=executor)
     finally:
         if executor is not None:
             executor.shutdown(wait=True)
@@ -64,13 +103,10 @@ def _close(diff: str, rtol: float = 1e-6) -> bool:
     return abs(a - b) <= rtol * max(abs(a), abs(b))
 
 
-def main() -> int:
-    load0 = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    # warm-up in this process (imports, model builds) so the 1-worker run is not charged for it
-    for s in SETTINGS:
-        run_schedule(replace(s, vt_fps=(500.0, 600.0), alt_ft=(0.0,)))
-    t1, r1 = timed(1)
-    t2, r2 = timed(2)
+def compare(name: str, settings: tuple[ScheduleSettings, ...]) -> tuple[float, float, list[str]]:
+    """Time ``settings`` with 1 and 2 workers; (t1 [s], t2 [s], differences not allowed)."""
+    t1, r1 = timed(settings, 1)
+    t2, r2 = timed(settings, 2)
     diffs = [
         d
         for a, b in zip(r1, r2, strict=True)
@@ -80,24 +116,59 @@ def main() -> int:
     # runs in (seen between runs, not reproducible on demand): model-form numbers are compared
     # to 1e-6 relative, everything from the CasADi model must be identical.
     jsbsim = [d for d in diffs if ".model_form." in d]
-    same = all(".model_form." in d and _close(d) for d in diffs)
-    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    print(f"cpus {os.cpu_count()}, load average before/after: {load0} / {load}", file=sys.stderr)
+    bad = [d for d in diffs if not (".model_form." in d and _close(d))]
     for r in r1:
         print(
-            f"{r.settings.recipe} 6x4: {sum(p.ok for p in r.points)} points designed, "
+            f"{r.settings.recipe} {name}: {sum(p.ok for p in r.points)} points designed, "
             f"{len(r.pairs)} pair checks, passed {r.passed}",
             file=sys.stderr,
         )
     print(
-        f"1 worker {t1:.2f} s, 2 workers {t2:.2f} s; results identical: {same} "
-        f"({len(jsbsim)} JSBSim model-form numbers differ by <= 1e-6 relative)",
+        f"{name}: 1 worker {t1:.2f} s, 2 workers {t2:.2f} s, speed-up {t1 / t2:.2f}; results "
+        f"identical: {not bad} ({len(jsbsim)} JSBSim model-form numbers differ by <= 1e-6 "
+        "relative)",
         file=sys.stderr,
     )
-    if not same:
-        print("results differ between 1 and 2 workers:", *diffs[:10], sep="\n", file=sys.stderr)
+    return t1, t2, bad
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="the 6 x 4 grid only")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from capacity import capacity
+
+    load0 = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    # warm-up in this process (imports, model builds) so the 1-worker run is not charged for it
+    run_schedules([replace(s, vt_fps=(500.0, 600.0), alt_ft=(0.0,)) for s in SETTINGS])
+    caps = [capacity("bench_schedule:node_work", n=2, repeat=2)]
+    print(caps[0].text(), file=sys.stderr)
+    t1, t2, bad = compare("6x4", SETTINGS)
+    speedup_large = math.nan
+    if not args.quick:
+        t1_large, t2_large, bad_large = compare("12x6", LARGE)
+        bad += bad_large
+        speedup_large = t1_large / t2_large
+    # measured again after the runs: the load of a shared machine moves
+    caps.append(capacity("bench_schedule:node_work", n=2, repeat=2))
+    print(caps[1].text(), file=sys.stderr)
+    cap_2p = sum(c.ratio for c in caps) / len(caps)
+    print(
+        f"speed-ups 6x4 {t1 / t2:.2f}, 12x6 {speedup_large:.2f} against a machine capacity of "
+        f"{cap_2p:.2f} (mean of before and after): {t1 / t2 / cap_2p:.0%} and "
+        f"{speedup_large / cap_2p:.0%} of what two processes get here",
+        file=sys.stderr,
+    )
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"cpus {os.cpu_count()}, load average before/after: {load0} / {load}", file=sys.stderr)
+    if bad:
+        print("results differ between 1 and 2 workers:", *bad[:10], sep="\n", file=sys.stderr)
         return 1
-    print(f"RESULT speedup={t1 / t2:.2f} seconds={t2:.2f}")
+    print(
+        f"RESULT speedup_6x4={t1 / t2:.2f} speedup_12x6={speedup_large:.2f} "
+        f"capacity_2p={cap_2p:.2f} seconds={t2:.2f} speedup={t1 / t2:.2f}"
+    )
     return 0
 
 

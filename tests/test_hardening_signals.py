@@ -185,18 +185,23 @@ def test_sigterm_during_monte_carlo_on_a_process_pool(tmp_path):
     """SIGTERM during a Monte Carlo sweep on two worker processes: the queued runs are
     cancelled, the workers stopped (none left, no log written after the exit), the finished
     runs' records and logs kept, exit 143 within seconds."""
-    proc = _start(tmp_path, "simulation.monte_carlo_runs=40", extra=("--workers", "2"))
+    # 400 runs per model: the sweep (about 100 summary-logged runs/s per worker) is still
+    # running when the signal comes
+    proc = _start(tmp_path, "simulation.monte_carlo_runs=400", extra=("--workers", "2"))
     _wait_for(proc, lambda: any(tmp_path.glob("*/logs/montecarlo/*.mcap")), "Monte Carlo log")
     time.sleep(0.3)
     workers = _children(proc.pid)
     out, err, elapsed = _signal(proc, signal.SIGTERM)
     data = _assert_aborted(proc, out, err, elapsed, tmp_path, "SIGTERM")
     mc = data["monte_carlo"]
-    assert mc["aborted"] is True and mc["n_cases"] == 80  # 2 models x 40 runs
-    assert mc["n_finished"] == len(mc["records"]) < mc["n_cases"]
-    assert all(r["ok"] for r in mc["records"])
+    assert mc["aborted"] is True and mc["n_cases"] == 800  # 2 models x 400 runs
+    from flightval.simulate.montecarlo import read_records
+
+    records = read_records(mc["records_path"])  # streamed as each batch completed
+    assert mc["n_finished"] == len(records) == mc["n_ok"] < mc["n_cases"]
+    assert all(r["ok"] for r in records)
     on_disk = {str(p) for p in tmp_path.glob("*/logs/montecarlo/*.mcap")}
-    assert 1 <= len(on_disk) < 80
+    assert 1 <= len(on_disk) < 800
     time.sleep(1.0)
     assert {str(p) for p in tmp_path.glob("*/logs/montecarlo/*.mcap")} == on_disk
     assert workers and not [w for w in workers if _alive(w)], "worker processes left running"

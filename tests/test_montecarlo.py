@@ -54,15 +54,17 @@ def test_record_json_keeps_the_dict_shape(serial):
     from flightval.serialize import to_jsonable
 
     done = [
-        "case_id", "ok", "model", "condition", "overrides", "seed_spawn_key", "departed",
-        "departure_reason", "departure_time_s", "rms_deviation", "max_abs_surface_deg",
-        "final_state", "wall_time_s",
+        "case_id", "ok", "point", "model", "condition", "overrides", "seed_spawn_key",
+        "departed", "departure_reason", "departure_time_s", "rms_deviation",
+        "max_abs_surface_deg", "final_state", "metrics", "wall_time_s", "log_path",
     ]  # fmt: skip
-    failed = ["case_id", "ok", "model", "condition", "overrides", "error", "traceback"]
+    failed = ["case_id", "ok", "point", "model", "condition", "overrides", "error", "traceback"]
     for r in serial.records:
         assert list(to_jsonable(r)) == (done if r.ok else failed)
         assert to_jsonable(r) == r.to_dict()
-    assert serial.to_dict()["records"] == [r.to_dict() for r in serial.records]
+    summary = serial.to_dict()
+    assert "records" not in summary  # results.json keeps counts and statistics, not records
+    assert (summary["n_cases"], summary["n_ok"], summary["n_failed"]) == (8, 4, 4)
 
 
 @pytest.mark.slow

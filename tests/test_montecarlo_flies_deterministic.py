@@ -105,7 +105,9 @@ def test_record_equals_the_deterministic_run_without_a_trim(run, cases, model, m
     _, _, _, sims, folder, _ = run
     (det,) = [r for r in sims.runs if r.model == model]
     case = next(c for c in cases if c.model == model)
-    case = replace(case, seed=SEED, log_path=str(folder / f"mc-{model}.mcap"))
+    # Monte Carlo logs are summaries by default (simulation.monte_carlo_log): a full one here
+    assert case.log_mode == "summary"
+    case = replace(case, seed=SEED, log_path=str(folder / f"mc-{model}.mcap"), log_mode="full")
     counted: list[str] = []
     for cls in (CasadiF16, JSBSimF16):
         real = cls.trim

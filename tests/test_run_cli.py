@@ -47,7 +47,7 @@ def assert_report_folder(result: dict) -> None:
     assert (run_dir / "results.json").exists()
     saved = json.loads((run_dir / "results.json").read_text())
     assert saved["passed"] == result["passed"]
-    assert saved["format_version"] == result["format_version"] == RESULTS_FORMAT_VERSION == 1
+    assert saved["format_version"] == result["format_version"] == RESULTS_FORMAT_VERSION == 2
     report = Path(result["report"])
     assert report.exists() and report.stat().st_size > 20_000  # figures are embedded
     html = report.read_text()
@@ -261,11 +261,14 @@ def test_monte_carlo_on_a_dask_cluster_logs_every_run(tmp_path):
     every run leaves a readable log, and the records equal a local process-pool run's."""
     from distributed import LocalCluster
 
+    from flightval.simulate.montecarlo import read_records
+
     sets = (
         "simulation.duration_s=2.0",
         "simulation.monte_carlo_runs=2",
         "simulation.models=['casadi']",
         "simulation.seeds=[1]",
+        "simulation.monte_carlo_log='full'",
     )
     with LocalCluster(
         n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
@@ -280,10 +283,13 @@ def test_monte_carlo_on_a_dask_cluster_logs_every_run(tmp_path):
     assert code == code_local == 0, on_dask["failures"]
     mc, mc_local = on_dask["monte_carlo"], local["monte_carlo"]
     assert mc["n_ok"] == mc["n_cases"] == 2
-    assert [r["rms_deviation"] for r in mc["records"]] == [
-        r["rms_deviation"] for r in mc_local["records"]
-    ]
-    for record in mc["records"]:
+    records, records_local = (
+        read_records(mc["records_path"]),
+        read_records(mc_local["records_path"]),
+    )
+    assert [r["rms_deviation"] for r in records] == [r["rms_deviation"] for r in records_local]
+    assert mc["statistics"] == mc_local["statistics"]
+    for record in records:
         with open(record["log_path"], "rb") as f:
             assert make_reader(f).get_summary().statistics.message_count > 0
 

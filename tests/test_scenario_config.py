@@ -76,7 +76,7 @@ def test_literal_fields_carry_exactly_the_schema_choices():
         assert get_origin(hint) is Literal, dotted
         assert get_args(hint) == tuple(key.choices), dotted
         seen += 1
-    assert seen == 13
+    assert seen == 20  # 13 + simulation.log, monte_carlo_log, uncertainty (2), worst_case (3)
     assert get_args(ModelName) == tuple(MODEL_BACKENDS)
 
 

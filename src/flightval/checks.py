@@ -214,6 +214,8 @@ def check_design(
     jsbsim_lin: Linearization | None = None,
     plot_dir: Path | None = None,
     requirements: Mapping[str, Any] | RequirementSettings | None = None,
+    uncertainty: Any = None,
+    model: Any = None,
 ) -> PointChecks:
     """Check a design against the scenario's ``[bounds]`` and ``[requirements]``.
 
@@ -230,6 +232,9 @@ def check_design(
     plot_dir : where to write the σ-plot of T and L with the bounds (None: no plot)
     requirements : the scenario's ``[requirements]`` table or settings (default: the standards'
         defaults, MIL-F-9490D margins)
+    uncertainty : the scenario's ``[uncertainty]`` (``UncertaintyConfig``); with dispersed
+        parameters the parameter-box verdicts are added (``flightval.uncertainty.point``)
+    model : the ``CasadiF16`` that made ``lin`` (needed with ``uncertainty``)
     """
     bounds = bound_settings(bounds)
     settings = (
@@ -313,6 +318,10 @@ def check_design(
                 details={"reduced": reduced.to_dict()},
             )
         )
+    if uncertainty is not None and uncertainty.parameter:
+        from flightval.uncertainty.point import point_verdicts
+
+        verdicts += point_verdicts(design, lin, uncertainty, model, omega)
     verdicts += stability_margin_verdicts(design, g, k, settings)
     if g_j is not None:
         stab_j = _stability_verdict("closed_loop_stability", g_j, design, "on JSBSim's plant")

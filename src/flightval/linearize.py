@@ -211,14 +211,18 @@ def _indices(names: Sequence[str], available: Sequence[str], what: str) -> list[
     return [list(available).index(n) for n in names]
 
 
-def linearize_casadi(model, trim: TrimResult) -> Linearization:
+def linearize_casadi(model, trim: TrimResult, p=None, *, modes: bool = True) -> Linearization:
     """Exact linearisation of a CasADi model at a trim point.
 
     Parameters
     ----------
     model : an object with ``jacobians`` (casadi Function (x, u, wind, xcg) -> A, B, Bw, Cy,
-        Dy, Dyw, built once per model, see ``CasadiF16``)
+        Dy, Dyw, built once per model, see ``CasadiF16``), and ``jacobians_p`` (the same with
+        the parameter vector last) when ``p`` is given
     trim : the trim point
+    p : parameter vector (``flightval.models.parameters.CASADI_PARAMETERS`` order); None:
+        nominal. The Jacobians are taken at (trim.x, trim.u) with these parameters.
+    modes : name the modes of A (False: ``modes`` is empty; saves about 2 ms)
 
     Returns
     -------
@@ -227,10 +231,10 @@ def linearize_casadi(model, trim: TrimResult) -> Linearization:
         the 13 states followed by nz, ny, qbar, mach (C is 17 x 13); wind inputs u_w, v_w, w_w
         [ft/s], p_w, q_w, r_w [rad/s]; modes named by ``identify_modes``.
     """
-    a, b, bw, cy, dy, dyw = (
-        np.asarray(m) for m in model.jacobians(trim.x, trim.u, np.zeros(len(WIND_NAMES)),
-                                               trim.condition.xcg)
-    )  # fmt: skip
+    calm = np.zeros(len(WIND_NAMES))
+    args = (trim.x, trim.u, calm, trim.condition.xcg)
+    mats = model.jacobians(*args) if p is None else model.jacobians_p(*args, np.asarray(p, float))
+    a, b, bw, cy, dy, dyw = (np.asarray(m) for m in mats)
     n, m = len(STATE_NAMES), len(INPUT_NAMES)
     c = np.vstack([np.eye(n), cy])
     d = np.vstack([np.zeros((n, m)), dy])
@@ -238,7 +242,7 @@ def linearize_casadi(model, trim: TrimResult) -> Linearization:
     return Linearization(
         trim=trim, A=a, B=b, C=c, D=d, Bw=bw, Dw=dw, states=STATE_NAMES, inputs=INPUT_NAMES,
         outputs=STATE_NAMES + OUTPUT_NAMES, wind_inputs=WIND_NAMES,
-        modes=identify_modes(a, STATE_NAMES),
+        modes=identify_modes(a, STATE_NAMES) if modes else (),
     )  # fmt: skip
 
 

@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "compare_cmd",
     "schedule_cmd",
     "run_cmd",
+    "worst_case_cmd",
     "log_cmd",
     "replay_cmd",
 )

@@ -44,13 +44,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="scenario TOML file (see scenarios/)")
-    p.add_argument("--workers", type=int, default=1, help="processes for schedule/Monte Carlo")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="local worker processes (spawn pool, one BLAS thread each) for the gain-schedule "
+        "check (node designs, pair and model-form checks) and the Monte Carlo runs; default 1 "
+        "(the schedule check in this process); not used with --scheduler",
+    )
     p.add_argument(
         "--scheduler",
         default=None,
-        help="Dask scheduler address, tcp://HOST:PORT, for the Monte Carlo runs; contacted "
-        "(5 s timeout) before any work starts when the scenario has simulation enabled and "
-        "monte_carlo_runs > 0 (unreachable: exit 2), not contacted or used otherwise",
+        metavar="tcp://HOST:PORT",
+        help="Dask scheduler address: the gain-schedule check and the Monte Carlo runs go to "
+        "that cluster (distributed.Client(address).get_executor()) instead of local processes; "
+        "a malformed address is refused at once, and the scheduler is contacted (5 s timeout) "
+        "before any work starts when the run uses it ([schedule] enabled, or simulation "
+        "enabled with monte_carlo_runs > 0); nothing answering: exit 2",
     )
     p.add_argument("--log-dir", default=None, help="overrides the scenario's output.log_dir")
     add_set_flag(p)

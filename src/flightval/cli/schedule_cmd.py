@@ -1,9 +1,12 @@
-"""CLI: ``flightval schedule SCENARIO.toml [--json] [--workers N] [--out DIR]``.
+"""CLI: ``flightval schedule SCENARIO.toml [--json] [--workers N | --scheduler ADDR] [--out DIR]``.
 
 Designs every ``[[design]]`` recipe of the scenario over its envelope grid, checks the gain
 schedule between neighbouring points (ΔA/ΔB/ΔC bound, exact closed loops, optionally CasADi vs
-JSBSim) and refines where it fails (``flightval.schedule``). Exit 0 when every check passes,
-1 when any fails, 2 on bad input (scenario errors, bad flags).
+JSBSim) and refines where it fails (``flightval.schedule``). The schedules of the scenario run
+together through one executor: this process (``--workers 1``), a spawn process pool
+(``--workers N``) or a Dask cluster (``--scheduler tcp://HOST:PORT``, contacted before any
+work). Exit 0 when every check passes, 1 when any fails, 2 on bad input (scenario errors, bad
+flags, a scheduler that does not answer).
 """
 
 from __future__ import annotations
@@ -19,6 +22,12 @@ from flightval.cli.common import (
     add_set_flag,
     emit,
     parse_overrides,
+)
+
+SCHEDULER_HELP = (
+    "Dask scheduler address: the node designs, pair checks and model-form checks run on that "
+    "cluster (distributed.Client(address).get_executor()); contacted (5 s timeout) before any "
+    "work starts, exit 2 when nothing answers"
 )
 
 
@@ -52,8 +61,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=_positive_int,
         default=1,
         metavar="N",
-        help="worker processes (default 1: in this process)",
+        help="local worker processes for the design and checks at the nodes (default 1: in "
+        "this process); not used with --scheduler",
     )
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help=SCHEDULER_HELP)
     p.add_argument(
         "--out",
         metavar="DIR",
@@ -142,10 +153,12 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``flightval schedule``."""
     from flightval.design.recipes import validate_scenario_designs
     from flightval.errors import InputError
+    from flightval.executors import check_scheduler_address, scheduler_host_port
     from flightval.scenario import load_scenario
-    from flightval.schedule import run_schedule
     from flightval.schedule.run import scheduled_settings
 
+    if args.scheduler is not None:  # a malformed address: exit 2 before reading anything
+        scheduler_host_port(args.scheduler)
     scenario = load_scenario(args.scenario, parse_overrides(args.set))
     validate_scenario_designs(scenario)
     settings = scheduled_settings(scenario)
@@ -155,6 +168,8 @@ def run(args: argparse.Namespace) -> int:
             "scheduled = false or an estimator); allowed: a controller design with "
             "scheduled = true"
         )
+    if args.scheduler is not None:  # nothing answers there: exit 2 before any work
+        check_scheduler_address(args.scheduler)
     if args.out is not None:
         out_dir = _new_out_dir(args.out)
     else:  # a new stamped folder each time: never over an earlier result
@@ -165,20 +180,20 @@ def run(args: argparse.Namespace) -> int:
     def progress(msg: str) -> None:
         sys.stderr.write(f"flightval schedule: {msg}\n")
 
-    from flightval.schedule import make_executor
+    from flightval.schedule import run_schedules, schedule_executor
+    from flightval.schedule.run import worker_models
 
-    executor = None
-    if args.workers > 1:  # one pool for every schedule of the scenario
-        models = ("casadi", "jsbsim") if any(s.model_form for s in settings) else ("casadi",)
-        executor = make_executor(args.workers, settings[0].aircraft, models)
-    results = []
-    try:
-        for s in settings:
-            progress(f"{s.label} (recipe {s.recipe}, xcg {s.xcg:g})")
-            results.append(run_schedule(s, executor=executor, out_dir=out_dir, progress=progress))
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
+    for s in settings:
+        progress(f"{s.label} (recipe {s.recipe}, xcg {s.xcg:g})")
+    # one executor for every schedule of the scenario, their tasks interleaved
+    with schedule_executor(
+        args.workers, args.scheduler, settings[0].aircraft, worker_models(settings)
+    ) as choice:
+        if choice.executor is not None:
+            progress(f"executor: {choice.kind}, {choice.n_workers} worker(s)")
+        results = run_schedules(
+            settings, executor=choice.executor, out_dir=out_dir, progress=progress
+        )
     passed = all(r.passed for r in results)
     payload = {
         "scenario": scenario.name,

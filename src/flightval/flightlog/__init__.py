@@ -34,6 +34,9 @@ topic               fields (units in the name)
 /gust               u_w_fps v_w_fps w_w_fps p_w_rps q_w_rps r_w_rps (body axis)
 /sensors/measured   the measured signals, e.g. alpha_rad q_rps nz_g
 /sensors/noise      the noise added to them, same field names
+/prediction/linear  calm-air logs only: the linear prediction of the response, fields named
+                    like the response fields (q_rps, alpha_rad, nz_g, beta_rad, phi_rad),
+                    absolute values (``simulate.linear_check.linear_command_response``)
 ==================  ==========================================================================
 
 Events: ``(t_s, level, text)`` with level in {"info", "warning", "error"}, e.g.
@@ -173,6 +176,7 @@ from flightval.flightlog.schema import TOPIC_GAINS as TOPIC_GAINS
 from flightval.flightlog.schema import TOPIC_GUST as TOPIC_GUST
 from flightval.flightlog.schema import TOPIC_MEASURED as TOPIC_MEASURED
 from flightval.flightlog.schema import TOPIC_NOISE as TOPIC_NOISE
+from flightval.flightlog.schema import TOPIC_PREDICTION as TOPIC_PREDICTION
 from flightval.flightlog.schema import TOPIC_OUTPUTS as TOPIC_OUTPUTS
 from flightval.flightlog.schema import TOPIC_POSE as TOPIC_POSE
 from flightval.flightlog.schema import TOPIC_REFERENCE as TOPIC_REFERENCE

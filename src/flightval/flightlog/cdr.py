@@ -26,6 +26,7 @@ from flightval.flightlog.schema import (
     TOPIC_GUST,
     TOPIC_MEASURED,
     TOPIC_NOISE,
+    TOPIC_PREDICTION,
     TOPIC_OUTPUTS,
     TOPIC_REFERENCE,
     TOPIC_STATE,
@@ -51,6 +52,7 @@ _DATA_SCHEMA_NAMES = {
     TOPIC_GUST: "Gust",
     TOPIC_MEASURED: "SensorsMeasured",
     TOPIC_NOISE: "SensorsNoise",
+    TOPIC_PREDICTION: "LinearPrediction",
 }
 # ROS 2 (rosidl) field names: lower case, digits, single underscores, not ending in one
 _ROS_FIELD = re.compile(r"^(?!.*__)(?!.*_$)[a-z][a-z0-9_]*$")

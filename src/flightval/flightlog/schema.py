@@ -34,6 +34,7 @@ TOPIC_REFERENCE = "/reference"
 TOPIC_GUST = "/gust"
 TOPIC_MEASURED = "/sensors/measured"
 TOPIC_NOISE = "/sensors/noise"
+TOPIC_PREDICTION = "/prediction/linear"
 TOPIC_EVENTS = "/events"
 TOPIC_POSE = "/aircraft/pose"
 TOPIC_FIX = "/aircraft/fix"
@@ -50,6 +51,7 @@ DATA_TOPICS: tuple[str, ...] = (
     TOPIC_GUST,
     TOPIC_MEASURED,
     TOPIC_NOISE,
+    TOPIC_PREDICTION,
 )
 #: Fields of the topics whose fields the contract fixes (the others carry named states/gains).
 CONTRACT_FIELDS: dict[str, tuple[str, ...]] = {

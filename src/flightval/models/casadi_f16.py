@@ -35,6 +35,10 @@ from flightval.aircraft import (
 )
 from flightval.conventions import INPUT_NAMES, STATE_NAMES, WIND_NAMES
 from flightval.errors import InputError
+from flightval.models.parameters import CASADI_PARAMETERS, nominal_vector
+
+#: Names of the CasADi parameter vector ``p``, in order.
+CASADI_PARAMETERS_NAMES = tuple(p.name for p in CASADI_PARAMETERS)
 
 
 def _interp_2d(name: str, table: Table) -> ca.Function:
@@ -67,6 +71,11 @@ class CasadiF16:
         ``xdot`` (13) and ``y`` (4: nz [g], ny [g], qbar [lbf/ft^2], mach [-])
     power_command : ``casadi.Function`` 'tgear', throttle [0-1] -> commanded power [percent]
     jacobians : ``casadi.Function`` 'f16_jacobians' (x, u, wind, xcg) -> (A, B, Bw, Cy, Dy, Dyw)
+    function_p, jacobians_p : the same with a last input ``p``, the parameter vector of
+        ``flightval.models.parameters.CASADI_PARAMETERS`` (multipliers and a c.g. shift,
+        docs/uncertainty.md); ``function`` and ``jacobians`` are these at ``p_nominal``
+    p_nominal : the nominal parameter vector (multipliers 1, xcg_shift 0)
+    sensitivities : d(Jacobians)/dp (property, built on first use)
     constants : the constants in use
     limits_deg : surface deflection limits {'elevator', 'aileron', 'rudder'} [deg]
     """
@@ -98,9 +107,13 @@ class CasadiF16:
             "aileron": constants["ail_limit_deg"],
             "rudder": constants["rdr_limit_deg"],
         }
-        self.function, self.power_command = self._build()
-        self.jacobians = self._build_jacobians()
+        self.p_nominal = nominal_vector()
+        self.function_p, self.power_command = self._build()
+        self.function = self._nominal(self.function_p)
+        self.jacobians_p = self._build_jacobians()
+        self.jacobians = self._nominal(self.jacobians_p)
         self._trimmer = None
+        self._sensitivities: ca.Function | None = None
 
     # -- model description -------------------------------------------------------------------
 
@@ -129,14 +142,24 @@ class CasadiF16:
         x = ca.MX.sym("x", len(STATE_NAMES))
         u = ca.MX.sym("u", len(INPUT_NAMES))
         wind = ca.MX.sym("wind", len(WIND_NAMES))
-        xcg = ca.MX.sym("xcg")
+        xcg_cond = ca.MX.sym("xcg")
+        par = ca.MX.sym("p", len(CASADI_PARAMETERS))
+        k = dict(zip(CASADI_PARAMETERS_NAMES, ca.vertsplit(par), strict=True))
+        xcg = xcg_cond + k["xcg_shift"]
         vt, alpha, beta, phi, theta, psi, p, q, r, _north, _east, alt, power = ca.vertsplit(x)
         thtl, el, ail, rdr = ca.vertsplit(u)
         u_w, v_w, w_w, p_w, q_w, r_w = ca.vertsplit(wind)
 
-        g, mass = c["g_fps2"], c["mass_slug"]
+        g, mass = c["g_fps2"], c["mass_slug"] * k["mass"]
         s, b, cbar, xcgr, hx = c["s_ft2"], c["b_ft"], c["cbar_ft"], c["xcgr"], c["hx_slugft2ps"]
-        c1, c2, c3, c4, c5, c6, c7, c8, c9 = (c[k] for k in MOMENT_KEYS)
+        # C1..C9: the data's constants times the exact ratio C(J')/C(J) (1 at nominal)
+        j_nom = [c[key] for key in INERTIA_KEYS]
+        c_nom = moment_constants(*j_nom)
+        j_par = [jn * k[n] for jn, n in zip(j_nom, ("jxx", "jyy", "jzz", "jxz"), strict=True)]
+        c_par = moment_constants(*j_par)  # type: ignore[arg-type]  # formulas take MX too
+        c1, c2, c3, c4, c5, c6, c7, c8, c9 = (
+            c[key] * (c_par[key] / c_nom[key]) for key in MOMENT_KEYS
+        )
         rtod = c["rtod"]
 
         # inertial and air-relative body velocities
@@ -185,7 +208,7 @@ class CasadiF16:
         power_dot = inv_tau * (p2 - power)
         alt_mach = ca.vertcat(alt, mach)
         t_idle, t_mil, t_max = (thrust[k](alt_mach) for k in ("idle", "mil", "max"))
-        thrust_lbf = ca.if_else(
+        thrust_lbf = k["thrust"] * ca.if_else(
             power < 50.0,
             t_idle + (t_mil - t_idle) * power * 0.02,
             t_mil + (t_max - t_mil) * (power - 50.0) * 0.02,
@@ -193,25 +216,44 @@ class CasadiF16:
 
         # aerodynamic coefficients (Stevens & Lewis App. A), angles in deg
         alpha_deg, beta_deg = alpha_air * rtod, beta_air * rtod
+        # Parameter groups (flightval.models.parameters): a table that mixes the static part
+        # and the elevator increment, T(a, el) = T(a, 0) + [T(a, el) - T(a, 0)], is written
+        # T(a, el) + (k_static - 1) T(a, 0) + (k_el - 1) [T(a, el) - T(a, 0)] so that the
+        # nominal model (every k = 1) is the unparameterised one to the last bit.
+        kdp, kdr, kdy = k["damping_pitch"], k["damping_roll"], k["damping_yaw"]
+        k_el, k_ail, k_rdr = (k[f"{s_}_effectiveness"] for s_ in ("elevator", "aileron", "rudder"))
         d = {n: damp[n](alpha_deg) for n in DAMPING_NAMES}
         ab = ca.vertcat(alpha_deg, beta_deg)
         ae = ca.vertcat(alpha_deg, el)
+        a0 = ca.vertcat(alpha_deg, 0.0)
         dail, drdr = ail / c["ail_norm_deg"], rdr / c["rdr_norm_deg"]
         cq = cbar * qa / (2.0 * vta)
         b2v = b / (2.0 * vta)
-        cxt = cx(ae) + cq * d["CXq"]
+        cx_ae, cx_a0 = cx(ae), cx(a0)
+        cxt = (
+            cx_ae + (k["cx_static"] - 1.0) * cx_a0 + (k_el - 1.0) * (cx_ae - cx_a0)
+            + cq * d["CXq"] * kdp
+        )  # fmt: skip
         cyt = (
-            c["cy_beta"] * beta_deg + c["cy_ail"] * dail + c["cy_rdr"] * drdr
-            + b2v * (d["CYr"] * ra + d["CYp"] * pa)
+            k["cy_static"] * c["cy_beta"] * beta_deg + k_ail * c["cy_ail"] * dail
+            + k_rdr * c["cy_rdr"] * drdr + b2v * (kdy * d["CYr"] * ra + kdr * d["CYp"] * pa)
         )  # fmt: skip
         czt = (
-            cz0(alpha_deg) * (1.0 - (beta_deg / c["cz_beta_scale"]) ** 2)
-            + c["cz_el"] * (el / c["el_norm_deg"]) + cq * d["CZq"]
+            k["cz_static"] * cz0(alpha_deg) * (1.0 - (beta_deg / c["cz_beta_scale"]) ** 2)
+            + k_el * c["cz_el"] * (el / c["el_norm_deg"]) + cq * d["CZq"] * kdp
         )  # fmt: skip
-        clt = cl0(ab) + dlda(ab) * dail + dldr(ab) * drdr + b2v * (d["Clr"] * ra + d["Clp"] * pa)
-        cmt = cm(ae) + cq * d["Cmq"] + czt * (xcgr - xcg)
+        clt = (
+            k["cl_static"] * cl0(ab) + k_ail * dlda(ab) * dail + k_rdr * dldr(ab) * drdr
+            + b2v * (kdy * d["Clr"] * ra + kdr * d["Clp"] * pa)
+        )  # fmt: skip
+        cm_ae, cm_a0 = cm(ae), cm(a0)
+        cmt = (
+            cm_ae + (k["cm_static"] - 1.0) * cm_a0 + (k_el - 1.0) * (cm_ae - cm_a0)
+            + cq * d["Cmq"] * kdp + czt * (xcgr - xcg)
+        )  # fmt: skip
         cnt = (
-            cn0(ab) + dnda(ab) * dail + dndr(ab) * drdr + b2v * (d["Cnr"] * ra + d["Cnp"] * pa)
+            k["cn_static"] * cn0(ab) + k_ail * dnda(ab) * dail + k_rdr * dndr(ab) * drdr
+            + b2v * (kdy * d["Cnr"] * ra + kdr * d["Cnp"] * pa)
             - cyt * (xcgr - xcg) * cbar / b
         )  # fmt: skip
 
@@ -255,26 +297,59 @@ class CasadiF16:
         )  # fmt: skip
         mg = mass * g
         y = ca.vertcat(-qs * czt / mg, qs * cyt / mg, qbar, mach)
-        f = ca.Function("f16", [x, u, wind, xcg], [xdot, y], ["x", "u", "wind", "xcg"],
-                        ["xdot", "y"])  # fmt: skip
-        return f.expand(), tgear.expand()
+        f_p = ca.Function(
+            "f16_p", [x, u, wind, xcg_cond, par], [xdot, y], ["x", "u", "wind", "xcg", "p"],
+            ["xdot", "y"],
+        ).expand()  # fmt: skip
+        return f_p, tgear.expand()
+
+    @staticmethod
+    def _symbols() -> list[ca.SX]:
+        return [
+            ca.SX.sym("x", len(STATE_NAMES)), ca.SX.sym("u", len(INPUT_NAMES)),
+            ca.SX.sym("wind", len(WIND_NAMES)), ca.SX.sym("xcg"),
+            ca.SX.sym("p", len(CASADI_PARAMETERS)),
+        ]  # fmt: skip
+
+    def _nominal(self, f_p: ca.Function) -> ca.Function:
+        """``f_p`` (x, u, wind, xcg, p) with the nominal p substituted: (x, u, wind, xcg)."""
+        x, u, wind, xcg, _ = self._symbols()
+        out = f_p(x, u, wind, xcg, ca.DM(self.p_nominal))
+        name = f_p.name().removesuffix("_p")
+        return ca.Function(
+            name, [x, u, wind, xcg], list(out), ["x", "u", "wind", "xcg"], f_p.name_out()
+        )
 
     def _build_jacobians(self) -> ca.Function:
-        x = ca.SX.sym("x", len(STATE_NAMES))
-        u = ca.SX.sym("u", len(INPUT_NAMES))
-        wind = ca.SX.sym("wind", len(WIND_NAMES))
-        xcg = ca.SX.sym("xcg")
-        xdot, y = self.function(x, u, wind, xcg)
+        x, u, wind, xcg, par = self._symbols()
+        xdot, y = self.function_p(x, u, wind, xcg, par)
         jac = ca.jacobian
         return ca.Function(
-            "f16_jacobians", [x, u, wind, xcg],
+            "f16_jacobians_p", [x, u, wind, xcg, par],
             [jac(xdot, x), jac(xdot, u), jac(xdot, wind), jac(y, x), jac(y, u), jac(y, wind)],
-            ["x", "u", "wind", "xcg"], ["A", "B", "Bw", "Cy", "Dy", "Dyw"],
+            ["x", "u", "wind", "xcg", "p"], ["A", "B", "Bw", "Cy", "Dy", "Dyw"],
         )  # fmt: skip
+
+    @property
+    def sensitivities(self) -> ca.Function:
+        """``casadi.Function`` 'f16_sensitivities' (x, u, wind, xcg, p) -> (dA, dB, dBw, dCy,
+        dDy, dDyw): the exact partial derivatives of the Jacobians with respect to p at fixed
+        (x, u, wind, xcg), each the Jacobian of the column-major ``vec`` of the matrix, shape
+        (rows * cols, n_p); built on first use (about 0.1 s), then reused.
+        """
+        if self._sensitivities is None:
+            x, u, wind, xcg, par = self._symbols()
+            mats = self.jacobians_p(x, u, wind, xcg, par)
+            self._sensitivities = ca.Function(
+                "f16_sensitivities", [x, u, wind, xcg, par],
+                [ca.jacobian(ca.vec(m), par) for m in mats],
+                ["x", "u", "wind", "xcg", "p"], ["dA", "dB", "dBw", "dCy", "dDy", "dDyw"],
+            )  # fmt: skip
+        return self._sensitivities
 
     # -- numerical use ---------------------------------------------------------------------
 
-    def evaluate(self, x, u, wind=None, xcg: float = 0.35) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, x, u, wind=None, xcg: float = 0.35, p=None) -> tuple[np.ndarray, np.ndarray]:
         """State derivative and outputs at one point.
 
         Parameters
@@ -283,6 +358,8 @@ class CasadiF16:
         u : inputs (4,): throttle [0-1], elevator, aileron, rudder [deg]
         wind : body-axis wind (6,): u_w, v_w, w_w [ft/s], p_w, q_w, r_w [rad/s]; default calm
         xcg : centre of gravity [fraction of cbar]
+        p : parameter vector (``flightval.models.parameters.CASADI_PARAMETERS`` order, e.g.
+            from ``parameter_vector({"mass": 1.05})``); None: nominal
 
         Returns
         -------
@@ -290,7 +367,8 @@ class CasadiF16:
         y : (4,) nz [g], ny [g], qbar [lbf/ft^2], mach [-]
         """
         w = np.zeros(len(WIND_NAMES)) if wind is None else np.asarray(wind, float)
-        xdot, y = self.function(np.asarray(x, float), np.asarray(u, float), w, float(xcg))
+        pv = self.p_nominal if p is None else np.asarray(p, float)
+        xdot, y = self.function_p(np.asarray(x, float), np.asarray(u, float), w, float(xcg), pv)
         return np.asarray(xdot).ravel(), np.asarray(y).ravel()
 
     def trimmer(self):
@@ -301,25 +379,31 @@ class CasadiF16:
             self._trimmer = CasadiTrimmer(self)
         return self._trimmer
 
-    def trim(self, condition, warm_start=None):
+    def trim(self, condition, warm_start=None, p=None):
         """Trim at a flight condition (see ``flightval.models.casadi_trim.CasadiTrimmer.solve``).
 
         Parameters
         ----------
         condition : flightval.trim.FlightCondition
         warm_start : a previous TrimResult near this condition, or None
+        p : parameter vector (``CASADI_PARAMETERS`` order); None: nominal
 
         Returns
         -------
         flightval.trim.TrimResult
         """
-        return self.trimmer().solve(condition, warm_start)
+        return self.trimmer().solve(condition, warm_start, p=p)
 
-    def linearize(self, trim):
-        """Exact linear model at a trim point (see ``flightval.linearize.linearize_casadi``)."""
+    def linearize(self, trim, p=None):
+        """Exact linear model at a trim point (see ``flightval.linearize.linearize_casadi``);
+        ``p``: the parameter vector (None: nominal), the same the trim was made with."""
         from flightval.linearize import linearize_casadi
 
-        return linearize_casadi(self, trim)
+        return linearize_casadi(self, trim, p=p)
+
+    def __getstate__(self) -> dict:
+        # the sensitivity function (several MB) is rebuilt on first use after unpickling
+        return {**self.__dict__, "_sensitivities": None}
 
     def __repr__(self) -> str:
         return f"CasadiF16(aircraft={self.aircraft!r})"

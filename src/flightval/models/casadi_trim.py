@@ -37,7 +37,9 @@ class CasadiTrimmer:
     Parameters
     ----------
     model : an object with ``function`` (casadi 'f16' Function), ``power_command`` (throttle ->
-        power), ``constants`` (with 'g_fps2') and ``limits_deg``
+        power), ``constants`` (with 'g_fps2') and ``limits_deg``; when it also has
+        ``function_p`` and ``p_nominal`` (``CasadiF16``), the trim takes a parameter vector
+        (``solve(..., p=...)``)
     tol : convergence tolerance on the largest weighted residual (sqrt of the cost weights
         times VT-dot [ft/s^2], alpha-dot, beta-dot [rad/s], P-, Q-, R-dot [rad/s^2])
     max_iter : Newton iterations per starting point
@@ -53,14 +55,19 @@ class CasadiTrimmer:
         self._sqrt_w = np.sqrt(np.array(COST_WEIGHTS))
         g = float(model.constants["g_fps2"])
         z = ca.SX.sym("z", 6)
-        par = ca.SX.sym("p", 6)  # vt, alt, xcg, gamma, turn rate, pull-up rate
+        # vt, alt, xcg, gamma, turn rate, pull-up rate, then the model parameters (if any)
+        p_nom = getattr(model, "p_nominal", None)
+        self._p_nominal = np.zeros(0) if p_nom is None else np.asarray(p_nom, float)
+        n_mp = self._p_nominal.size
+        par = ca.SX.sym("p", 6 + n_mp)
         thtl, el, ail, rdr, alpha, beta = ca.vertsplit(z)
-        vt, alt, xcg, gamma, turn_rate, pull_rate = ca.vertsplit(par)
+        vt, alt, xcg, gamma, turn_rate, pull_rate = ca.vertsplit(par[:6])
         trig = {"sin": ca.sin, "cos": ca.cos, "sqrt": ca.sqrt, "atan": ca.atan}
         power = model.power_command(thtl)
         u = ca.vertcat(thtl, el, ail, rdr)
         self._functions: dict = {}
         self._residuals: dict = {}
+        self._implicit: dict = {}
         for kind in ("steady", "pull-up"):
             if kind == "steady":
                 phi = coordinated_turn_phi(alpha, beta, gamma, turn_rate, vt, g, tan=ca.tan,
@@ -74,7 +81,10 @@ class CasadiTrimmer:
                 theta = alpha + gamma
                 p, q, r = ca.SX(0), pull_rate, ca.SX(0)
             x = ca.vertcat(vt, alpha, beta, phi, theta, 0, p, q, r, 0, 0, alt, power)
-            xdot, y = model.function(x, u, ca.DM.zeros(6), xcg)
+            if n_mp:
+                xdot, y = model.function_p(x, u, ca.DM.zeros(6), xcg, par[6:])
+            else:
+                xdot, y = model.function(x, u, ca.DM.zeros(6), xcg)
             res = ca.vertcat(*[xdot[i] for i in _RESIDUAL_STATE_INDEX]) * self._sqrt_w
             self._residuals[kind] = ca.Function(
                 f"trim_residual_{kind.replace('-', '_')}", [z, par], [res], ["z", "p"], ["r"]
@@ -82,6 +92,11 @@ class CasadiTrimmer:
             self._functions[kind] = ca.Function(
                 f"trim_{kind.replace('-', '_')}", [z, par], [res, ca.jacobian(res, z), x, xdot, y],
                 ["z", "p"], ["r", "J", "x", "xdot", "y"],
+            )  # fmt: skip
+            self._implicit[kind] = ca.Function(
+                f"trim_ift_{kind.replace('-', '_')}", [z, par],
+                [ca.jacobian(res, z), ca.jacobian(res, par[6:]), ca.jacobian(x, z)],
+                ["z", "p"], ["r_z", "r_p", "x_z"],
             )  # fmt: skip
 
     # -- helpers ------------------------------------------------------------------------------
@@ -165,13 +180,18 @@ class CasadiTrimmer:
 
     # -- the solve -----------------------------------------------------------------------------
 
-    def solve(self, condition: FlightCondition, warm_start: TrimResult | None = None) -> TrimResult:
+    def solve(
+        self, condition: FlightCondition, warm_start: TrimResult | None = None, p=None
+    ) -> TrimResult:
         """Trim the model at a flight condition.
 
         Parameters
         ----------
         condition : the flight condition (speed, altitude, c.g., gamma, turn or pull-up rate)
         warm_start : a converged trim at a nearby condition to start from, or None
+        p : the model's parameter vector (``flightval.models.parameters.CASADI_PARAMETERS``
+            order); None: nominal. The trim holds for the model at these parameters (e.g. a
+            dispersed mass); linearise it with the same ``p``.
 
         Returns
         -------
@@ -182,8 +202,11 @@ class CasadiTrimmer:
         validate_condition(condition)
         kind = "pull-up" if condition.kind == "pull-up" else "steady"
         f = self._functions[kind]
-        par = np.array([condition.vt_fps, condition.alt_ft, condition.xcg, condition.gamma_rad,
-                        condition.turn_rate_rps, condition.pull_up_rate_rps])  # fmt: skip
+        if p is not None and np.asarray(p).shape != self._p_nominal.shape:
+            raise ValueError(f"p has shape {np.shape(p)}, the model's {self._p_nominal.shape}")
+        par = np.r_[condition.vt_fps, condition.alt_ft, condition.xcg, condition.gamma_rad,
+                    condition.turn_rate_rps, condition.pull_up_rate_rps,
+                    self._p_nominal if p is None else np.asarray(p, float)]  # fmt: skip
         lo, hi = self.bounds(condition)
         best: tuple[np.ndarray, np.ndarray] | None = None
         total_iter = 0
@@ -210,6 +233,32 @@ class CasadiTrimmer:
             model=self.name, message=message, xdot=xdot, y=y, iterations=total_iter,
             warnings=warnings,
         )  # fmt: skip
+
+    def trim_derivatives(self, trim: TrimResult, p=None) -> tuple[np.ndarray, np.ndarray]:
+        """dx0/dp and du0/dp of a converged trim, by the implicit function theorem.
+
+        The trim solves r(z, c, p) = 0 for z = (throttle, elevator, aileron, rudder, alpha,
+        beta) at the condition c, so dz/dp = -(∂r/∂z)^-1 ∂r/∂p; the trim state x0(z, c) and
+        controls u0 = z[:4] follow. Valid where ∂r/∂z is regular and no bound is active.
+
+        Parameters
+        ----------
+        trim : a converged trim of this model at parameters ``p``
+        p : its parameter vector (None: nominal)
+
+        Returns
+        -------
+        (dx0_dp (13, n_p), du0_dp (4, n_p)) : [state unit, control unit per parameter unit]
+        """
+        c = trim.condition
+        kind = "pull-up" if c.kind == "pull-up" else "steady"
+        z = np.r_[trim.u, trim.x[STATE_INDEX["alpha"]], trim.x[STATE_INDEX["beta"]]]
+        pv = self._p_nominal if p is None else np.asarray(p, float)
+        par = np.r_[c.vt_fps, c.alt_ft, c.xcg, c.gamma_rad, c.turn_rate_rps,
+                    c.pull_up_rate_rps, pv]  # fmt: skip
+        r_z, r_p, x_z = (np.asarray(m) for m in self._implicit[kind](z, par))
+        dz = -np.linalg.solve(r_z, r_p)
+        return x_z @ dz, dz[:4]
 
     def _failure_message(self, condition, z, r, lo, hi) -> str:
         raw = r / self._sqrt_w

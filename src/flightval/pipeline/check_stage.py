@@ -30,7 +30,8 @@ def check_all(
     prog: RunProgress,
 ) -> CheckStage:
     """Check every controller design (estimators have no loop) at its point, with the
-    CasADi-vs-JSBSim model-form check where JSBSim trimmed; σ-plots go to
+    CasADi-vs-JSBSim model-form check where JSBSim trimmed and, with an ``[uncertainty]``
+    section, the parameter-box verdicts (``flightval.uncertainty.point``); σ-plots go to
     ``<run_dir>/figures`` when ``output.plots``."""
     checks: list[PointChecks] = []
     failures: list[str] = []
@@ -38,6 +39,12 @@ def check_all(
     bounds = to_plain(sc.config.bounds)
     settings = requirement_settings(sc)
     loops = {key: d for key, d in designs.items() if d.estimator is None}
+    uncertainty = sc.config.uncertainty if sc.config.uncertainty.parameter else None
+    model = None
+    if uncertainty is not None:  # the CasADi model of the run's points (parameter box)
+        from flightval.models import cached_model
+
+        model = cached_model("casadi", sc.config.aircraft.name)
     step = prog.stage("robustness checks + margins", len(loops))
     with keep_failures(failures):
         for (_, pi), design in loops.items():
@@ -50,6 +57,8 @@ def check_all(
                 jsbsim_lin=p.lins.get("jsbsim"),
                 plot_dir=run_dir / "figures" if plots else None,
                 requirements=settings,
+                uncertainty=uncertainty,
+                model=model,
             )
             checks.append(pc)
             failures += [v.summary() for v in pc.failed]

@@ -40,10 +40,10 @@ def model_differences(points: Sequence[PointRun], sims: Sequence[SimRun]) -> lis
             if s.point == p.label:
                 by_seed.setdefault(s.seed, {})[s.model] = s
         for seed, pair in sorted(by_seed.items()):
-            if {"casadi", "jsbsim"} <= set(pair):
-                cmp = compare_logs(
-                    read_log(pair["casadi"].log_path), read_log(pair["jsbsim"].log_path)
-                )
+            logs = [pair[m].log_path for m in ("casadi", "jsbsim") if m in pair]
+            cas, jsb = [*logs, None, None][:2]
+            if cas is not None and jsb is not None:  # both logged (simulation.log not none)
+                cmp = compare_logs(read_log(cas), read_log(jsb))
                 entry["runs"].append({"seed": seed, **cmp.to_dict()})
         out.append(entry)
     return out

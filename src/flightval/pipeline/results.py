@@ -42,8 +42,9 @@ __all__ = [
 
 
 #: Version of the layout of results.json (its top-level ``format_version``): bumped when a key
-#: is renamed or removed, not when one is added.
-RESULTS_FORMAT_VERSION: int = 1
+#: is renamed or removed, not when one is added. 2: ``monte_carlo.records`` (every record) gave
+#: way to ``monte_carlo.records_path`` (the JSON-lines file), ``statistics`` and ``worst_cases``.
+RESULTS_FORMAT_VERSION: int = 2
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,8 @@ class SimRun:
     point: str
     model: str
     seed: int
-    log_path: str
+    #: the run's MCAP log (None with ``simulation.log = "none"``)
+    log_path: str | None
     departed: bool
     departure_reason: str | None
     metrics: dict
@@ -160,7 +162,7 @@ class RunResult:
             "simulations": [s.to_dict() for s in self.simulations],
             "monte_carlo": self.monte_carlo,
             "model_differences": list(self.model_differences),
-            "logs": [s.log_path for s in self.simulations],
+            "logs": [s.log_path for s in self.simulations if s.log_path is not None],
             "timings_s": self.timings_s,
         }
 
@@ -228,7 +230,15 @@ class SimulateStage:
 @dataclass(frozen=True)
 class MonteCarloStage:
     """The Monte Carlo summary (``None``: not asked for) and the runs that failed or
-    departed."""
+    departed.
+
+    The summary (results.json ``monte_carlo``, ``MonteCarloResult.to_dict``): ``n_cases``,
+    ``n_ok``, ``n_failed``, ``n_departed``, ``wall_time_s`` [s], ``runs_per_s``, ``executor``,
+    ``workers``, ``records_path`` (the records, one JSON line per run,
+    ``flightval.simulate.montecarlo.read_records``), ``statistics`` (per point and model: per
+    metric n, mean, std, p5, p50, p95, p99 and the probability of exceeding each limit with
+    its 95 % Clopper-Pearson interval; departures, failed runs) and ``worst_cases``.
+    """
 
     summary: dict | None = None
     failures: tuple[str, ...] = ()

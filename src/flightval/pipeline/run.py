@@ -6,7 +6,9 @@
    trimmed are reported and left out);
 2. design every ``[[design]]`` recipe at every trimmed point (CasADi linearisation);
 3. the gain-schedule check (``flightval.schedule``) when ``[schedule] enabled``, on these
-   designs; points its refinement adds join the run's points with their designs;
+   designs; points its refinement adds join the run's points with their designs; its tasks go
+   through the same executor choice as the Monte Carlo runs (``--workers N`` local processes
+   or a ``--scheduler`` Dask cluster, ``flightval.executors``);
 4. check every design at every point against the ``[bounds]`` and requirements
    (``flightval.checks``, ``flightval.requirements``), with the CasADi-vs-JSBSim model-form
    check where JSBSim trimmed, and the flying qualities;
@@ -73,6 +75,26 @@ def _collect_verdicts(
     return out
 
 
+def _check_scheduler(sc: Scenario, address: str | None) -> None:
+    """A ``--scheduler`` address well formed, and contacted before any work when the run will
+    use it (the schedule check, or Monte Carlo runs: ``check_scheduler``).
+
+    Raises
+    ------
+    InputError
+        ``--scheduler ADDRESS: ...`` when it is malformed or nothing answers there.
+    """
+    if address is None:
+        return
+    from flightval.executors import check_scheduler_address, scheduler_host_port
+
+    scheduler_host_port(address)
+    if sc.config.schedule.enabled:
+        check_scheduler_address(address)
+    else:
+        check_scheduler(sc, address)
+
+
 def run_scenario(
     sc: Scenario,
     *,
@@ -86,8 +108,11 @@ def run_scenario(
     Parameters
     ----------
     sc : the scenario (``flightval.scenario.load_scenario``)
-    workers : processes for the schedule check and Monte Carlo runs
-    scheduler : Dask scheduler address for Monte Carlo runs (e.g. 'tcp://127.0.0.1:8786')
+    workers : local worker processes [-] for the schedule check and the Monte Carlo runs
+        (1: the schedule check in this process)
+    scheduler : Dask scheduler address (e.g. 'tcp://127.0.0.1:8786') for the schedule check
+        and the Monte Carlo runs instead of local processes; contacted before any work when
+        the run uses it
     log_dir : overrides the scenario's ``output.log_dir``
     progress : progress bars on stderr
 
@@ -97,7 +122,7 @@ def run_scenario(
         Bad scenario content found before work starts, or no envelope point can be trimmed.
     """
     validate_before_work(sc)
-    check_scheduler(sc, scheduler)
+    _check_scheduler(sc, scheduler)
     from flightval.paths import scenario_run_dir  # safe name, a new folder inside the base
 
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S.%fZ")
@@ -127,7 +152,9 @@ def run_scenario(
             failures += designed.failures
             timings["design"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            scheduled = gain_schedules(sc, points, designs, run_dir, workers, prog, session)
+            scheduled = gain_schedules(
+                sc, points, designs, run_dir, workers, prog, session, scheduler
+            )
             points = (*points, *scheduled.new_points)
             designs = {**designs, **scheduled.new_designs}
             failures += scheduled.failures

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import replace
 from pathlib import Path
 
@@ -61,12 +62,37 @@ def gain_schedules(
     workers: int,
     prog: RunProgress,
     session: ModelSession,
+    scheduler: str | None = None,
 ) -> ScheduleStage:
     """The gain-schedule checks, and one verdict per schedule: every neighbour pair's ΔA/ΔB/ΔC
     bound (first order and exact) met and the exact checks stable, i.e. the worst pair margin
-    >= 0 dB; plus the points refinement added, with their designs."""
+    >= 0 dB; plus the points refinement added, with their designs.
+
+    The designs at new nodes and the checks run in this process (``workers`` 1), in one spawn
+    process pool of ``workers`` processes, or on the Dask cluster at ``scheduler``
+    (``flightval.schedule.executor.schedule_executor``), made once for every schedule."""
     if not sc.config.schedule.enabled:
         return ScheduleStage()
+    from flightval.schedule.executor import schedule_executor
+    from flightval.schedule.run import scheduled_settings, worker_models
+
+    chosen = scheduled_settings(sc)
+    with schedule_executor(
+        workers, scheduler, str(sc.config.aircraft.name), worker_models(chosen)
+    ) as choice:
+        return _gain_schedules(sc, points, designs, run_dir, choice.executor, prog, session)
+
+
+def _gain_schedules(
+    sc: Scenario,
+    points: Sequence[PointRun],
+    designs: Mapping[tuple[int, int], Design],
+    run_dir: Path,
+    executor: Executor | None,
+    prog: RunProgress,
+    session: ModelSession,
+) -> ScheduleStage:
+    """:func:`gain_schedules` with its executor made (None: in this process)."""
     from flightval.requirements.verdict import judge
     from flightval.schedule.run import run_schedule, scheduled_settings
 
@@ -97,7 +123,7 @@ def gain_schedules(
             lins = {key: p.lins["casadi"] for key, p in by_key.items() if p.trimmed}
         res = run_schedule(
             s,
-            workers=workers,
+            executor=executor,
             out_dir=run_dir / "schedule" / s.name,
             known_nodes=known,
             known_lins=lins,

@@ -20,6 +20,7 @@ import numpy as np
 from flightval.design.estimator import Estimator
 from flightval.design.result import Design
 from flightval.errors import CheckFailed, InputError
+from flightval.flightlog.schema import TOPIC_PREDICTION, TOPIC_STATE
 from flightval.models.session import ModelSession
 from flightval.pipeline.aborted import keep_failures
 from flightval.pipeline.common import (
@@ -32,6 +33,7 @@ from flightval.pipeline.common import (
 )
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import PointRun, SimRun, SimulateStage
+from flightval.pipeline.run_logs import write_log
 from flightval.requirements.policy import apply_policy
 from flightval.scenario import Scenario
 from flightval.serialize import to_jsonable
@@ -259,11 +261,14 @@ def _calm_response(
     run_dir,
     meta,
     session: ModelSession,
+    ctrl,
 ):
     """The calm-air command response at a point: the scenario's commands, no gust, no sensor
-    noise; logged beside the gusty runs, replayed for step metrics and judged against the
-    ``[requirements]`` limits of every channel commanded by a step."""
-    from flightval.flightlog import log_file_name, read_log, write_run_log
+    noise; logged beside the gusty runs with the linear prediction of the same response
+    (/prediction/linear: ``ctrl``, the controller flown there, closed around the model's own
+    linearisation), replayed for step metrics and judged against the ``[requirements]`` limits
+    of every channel commanded by a step."""
+    from flightval.flightlog import log_file_name
     from flightval.replay import analyze_log
     from flightval.requirements.response import command_response_verdicts
     from flightval.simulate.config import SensorSpec
@@ -271,8 +276,16 @@ def _calm_response(
     calm_cfg = replace(cfg, sensors=SensorSpec())
     res = _run_model(model, model_name, p, flown, calm_cfg, commands, None, 0, session)
     path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, "calm")
-    write_run_log(path, dt_s=cfg.dt_s, channels=res.channels(), events=res.events, metadata=meta)
-    tracking = analyze_log(read_log(path)).to_dict()["tracking"]
+    channels = res.channels()
+    n_samples = len(next(iter(channels[TOPIC_STATE].values())))
+    prediction = _linear_prediction(p.lins[model_name], ctrl, calm_cfg, commands, n_samples)
+    if prediction:
+        channels[TOPIC_PREDICTION] = prediction
+    written, log = write_log(
+        path, sc.config.simulation.log, dt_s=cfg.dt_s, channels=channels,
+        events=res.events, metadata=meta,
+    )  # fmt: skip
+    tracking = analyze_log(log).to_dict()["tracking"]
     steps = [
         _REFERENCE_FIELDS[c.channel]
         for c in sc.config.simulation.command
@@ -285,7 +298,7 @@ def _calm_response(
     ]
     first: dict[str, Any] = next((m for m in tracking if m["channel"] in steps), {})
     return {
-        "log": str(path),
+        "log": written,
         "departed": res.departed,
         **{k: first.get(k) for k in _RESPONSE_KEYS},
         "channels": {m["channel"]: {k: m.get(k) for k in _RESPONSE_KEYS} for m in tracking},
@@ -293,6 +306,23 @@ def _calm_response(
     }
 
 
+def _linear_prediction(lin, ctrl, cfg, commands, n_samples: int) -> dict[str, np.ndarray]:
+    """The calm-air response predicted by the linear closed loop, as log fields (absolute
+    values, one per logged sample); empty when the linear loop cannot be built."""
+    from flightval.simulate.linear_check import linear_command_response
+
+    try:
+        pred = linear_command_response(lin, ctrl, cfg, commands)
+    except (InputError, ValueError, np.linalg.LinAlgError):
+        return {}
+    return {
+        _PREDICTION_FIELDS[s]: v[:n_samples] for s, v in pred.items() if s in _PREDICTION_FIELDS
+    }
+
+
+#: Linear-prediction signal -> its log field.
+_PREDICTION_FIELDS = {"q": "q_rps", "alpha": "alpha_rad", "nz": "nz_g", "beta": "beta_rad",
+                      "phi": "phi_rad"}  # fmt: skip
 _RESPONSE_KEYS = ("rise_time_s", "overshoot_pct", "settling_time_s", "steady_state_error")
 #: Scenario command channel -> the /reference field (and response field) it is logged as.
 _REFERENCE_FIELDS = {"q": "q_rps", "phi": "phi_rad", "beta": "beta_rad", "nz": "nz_g",
@@ -333,7 +363,7 @@ def simulate(
     each run; ``failures`` names runs without a trim or controller and departures (in run
     order), then departed calm-air runs. Models and compiled loops come from the run's
     ``session``."""
-    from flightval.flightlog import log_file_name, read_log, write_run_log
+    from flightval.flightlog import log_file_name
     from flightval.replay import analyze_log
     from flightval.simulate.runner import make_gust
 
@@ -392,21 +422,23 @@ def simulate(
                     run_dir,
                     meta,
                     session,
+                    ctrl,
                 )
             res = _run_model(
                 models[model_name], model_name, p, flown, cfg, commands, gust, seed, session
             )
             path = run_dir / "logs" / log_file_name(sc.name, p.label, model_name, seed)
             origin = sc.config.output.geodetic_origin
-            write_run_log(
+            written, log = write_log(
                 path,
+                sim.log,
                 dt_s=cfg.dt_s,
                 channels=res.channels(),
                 events=res.events,
                 metadata=meta,
                 geodetic_origin=cast("tuple[float, float, float]", origin) if origin else None,
             )
-            metrics = analyze_log(read_log(path)).to_dict()
+            metrics = analyze_log(log).to_dict()
             linear = None
             gust_verdicts: list = []
             if params is not None and not res.departed:
@@ -429,7 +461,7 @@ def simulate(
                     p.label,
                     model_name,
                     seed,
-                    str(path),
+                    written,
                     res.departed,
                     res.departure_reason,
                     metrics,

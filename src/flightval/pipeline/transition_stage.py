@@ -25,6 +25,7 @@ from flightval.pipeline.common import (
 )
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import PointRun, SimRun, SimulateStage
+from flightval.pipeline.run_logs import write_log
 from flightval.pipeline.simulate_stage import _sim_model, _sim_schedule, log_metadata
 from flightval.requirements.policy import apply_policy
 from flightval.requirements.verdict import RequirementVerdict, judge
@@ -193,7 +194,7 @@ def transition_flights(
     limits monitored (``flightval.simulate.monitor.monitor_run``) and judged
     (:func:`transition_verdicts`). The calm-air and gust-only runs of the points are not flown
     (the commands are the transition's, the points are the schedule's nodes)."""
-    from flightval.flightlog import log_file_name, read_log, write_run_log
+    from flightval.flightlog import log_file_name
     from flightval.replay import analyze_log
     from flightval.simulate.monitor import FlightLimits, monitor_run
     from flightval.simulate.runner import make_gust, simulate_casadi, simulate_jsbsim
@@ -299,15 +300,16 @@ def transition_flights(
                 meta = log_metadata(sc, start, model_name, seed, cfg.dt_s, start_ctrl, ())
                 path = run_dir / "logs" / log_file_name(sc.name, label, model_name, seed)
                 origin = cfg_sc.output.geodetic_origin
-                write_run_log(
+                written, log = write_log(
                     path,
+                    sim.log,
                     dt_s=cfg.dt_s,
                     channels=_transition_channels(res),
                     events=res.events,
                     metadata=meta,
                     geodetic_origin=cast("tuple[float, float, float]", origin) if origin else None,
                 )
-                metrics = analyze_log(read_log(path)).to_dict()
+                metrics = analyze_log(log).to_dict()
                 report = monitor_run(res, tuple(changes), limits, cfg.actuators)
                 verdicts = [
                     apply_policy(v.at(point=label, model=model_name), settings)
@@ -329,7 +331,7 @@ def transition_flights(
                         label,
                         model_name,
                         seed,
-                        str(path),
+                        written,
                         res.departed,
                         res.departure_reason,
                         metrics,

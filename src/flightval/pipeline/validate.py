@@ -227,6 +227,9 @@ def validate_before_work(sc: Scenario) -> None:
 
     validate_scenario_designs(sc)
     _validate_aircraft(sc)
+    from flightval.uncertainty.dispersions import validate_uncertainty
+
+    validate_uncertainty(sc)
     cfg = sc.config
     sim = cfg.simulation
     n_designs = len(cfg.design)

@@ -29,6 +29,7 @@ from flightval.report.run_tables import (
     design_summary,
     envelope_grid,
     envelope_map,
+    monte_carlo_table,
     point_anchor,
     requirement_tables,
     summary_tables,
@@ -151,9 +152,11 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
                 "Monte Carlo",
                 (
                     f"{mc['n_ok']} of {mc['n_cases']} runs completed, "
-                    f"{mc['runs_per_s']:.2f} runs/s "
-                    f"on {mc['workers']} worker(s) ({mc['executor']})",
+                    f"{mc.get('n_departed', 0)} departed, {mc['runs_per_s']:.2f} runs/s "
+                    f"on {mc['workers']} worker(s) ({mc['executor']}); records: "
+                    f"{mc.get('records_path')}",
                 ),
+                tables=tuple(t for t in (monte_carlo_table(mc),) if t is not None),
                 collapsible=True,
                 open=True,
             )
@@ -265,26 +268,31 @@ def _point_sections(result: RunResult) -> list[ReportSection]:
 
 
 def _point_simulations(result: RunResult, label: str, sims: list) -> ReportSection:
-    """The nonlinear runs at one point: responses of both models overlaid (one model: its
-    time history), the linear prediction, links to the logs (gusty and calm-air runs)."""
+    """The nonlinear runs at one point: the calm-air command response of each model beside its
+    linear prediction, the gusty runs beside the linear ±RMS band (one compact figure,
+    ``report.figures.plot_point_responses``), links to the logs (gusty and calm-air runs)."""
     from flightval.flightlog import read_log
-    from flightval.replay import plot_history, plot_overlay
+    from flightval.report.figures import plot_point_responses, predicted_rms_by_model
 
-    fig_dir = result.run_dir / "figures"
-    figs: list[Path] = []
-    logs = [read_log(s.log_path) for s in sims]
-    if len(logs) > 1:
-        figs.append(plot_overlay(logs, fig_dir, name=f"overlay_{point_anchor(label)}.png"))
-    else:
-        figs.append(plot_history(logs[0], fig_dir))
-    links = []
-    for s in sims:
-        links.append(_log_link(result, s.log_path))
-        calm = Path(s.log_path).with_name(
-            Path(s.log_path).name.replace(f"seed{s.seed}", "seedcalm")
+    calm_paths = list(
+        dict.fromkeys(
+            s.command_response["log"]
+            for s in sims
+            if s.command_response and s.command_response.get("log")
         )
-        if calm != Path(s.log_path) and calm.exists():
-            links.append(_log_link(result, calm))
+    )
+    gusty = [read_log(s.log_path) for s in sims if s.log_path and Path(s.log_path).exists()]
+    calm = [read_log(p) for p in calm_paths if Path(p).exists()]
+    models = ", ".join(dict.fromkeys(s.model for s in sims))
+    fig = plot_point_responses(
+        calm,
+        gusty,
+        predicted_rms_by_model(sims),
+        result.run_dir / "figures" / f"responses_{point_anchor(label)}.png",
+        f"{label}: nonlinear runs ({models}) and linear predictions",
+    )
+    links = [_log_link(result, s.log_path) for s in sims if s.log_path]
+    links += [_log_link(result, p) for p in calm_paths]
     paragraphs = [
         f"{s.model} seed {s.seed}: linear predicted RMS {_fmt(s.linear_rms.get('predicted_rms'))}, "
         f"nonlinear measured {_fmt(s.linear_rms.get('measured_rms'))}"
@@ -292,13 +300,14 @@ def _point_simulations(result: RunResult, label: str, sims: list) -> ReportSecti
         if s.linear_rms and "predicted_rms" in s.linear_rms
     ]
     return ReportSection(
-        f"Nonlinear simulation ({', '.join(dict.fromkeys(s.model for s in sims))})",
+        f"Nonlinear simulation ({models})",
         (
-            "Responses of the models overlaid, differences from the first on the right; "
-            "MCAP logs (open in Foxglove):",
+            "Left: calm-air command response of each model (solid) and its linear prediction "
+            "(dotted). Right: the gusty runs over the linear prediction ± the predicted gust "
+            "RMS. MCAP logs (open in Foxglove; `flightval replay` overlays them in full):",
             *paragraphs,
         ),
-        figures=tuple(figs),
+        figures=(fig,),
         links=tuple(links),
         collapsible=True,
     )
@@ -351,16 +360,17 @@ def _simulation_section(result: RunResult, table: ReportTable) -> ReportSection:
         for s in result.simulations
         if s.estimator
     ]
-    elsewhere = [s for s in result.simulations if s.point not in labels]
+    elsewhere = [s for s in result.simulations if s.point not in labels and s.log_path]
+    logs = [str(s.log_path) for s in elsewhere]
     figs = []
-    for s in elsewhere[:2]:
-        figs.append(plot_history(read_log(s.log_path), result.run_dir / "figures"))
+    for path in logs[:2]:
+        figs.append(plot_history(read_log(path), result.run_dir / "figures"))
     return ReportSection(
         "Nonlinear simulation",
         tuple(estimator),
         tables=(table,),
         figures=tuple(figs),
-        links=tuple(_log_link(result, s.log_path) for s in elsewhere),
+        links=tuple(_log_link(result, path) for path in logs),
         anchor="simulations",
         collapsible=True,
         open=bool(elsewhere),

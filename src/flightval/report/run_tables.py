@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -287,7 +288,7 @@ def summary_tables(result: RunResult) -> list[ReportTable]:
                     calm.get("settling_time_s"),
                     rms.get("alpha_rad"),
                     rms.get("nz_g"),
-                    _log_link(result, s.log_path),
+                    _log_link(result, s.log_path) if s.log_path else None,
                 )
             )
         tables.append(
@@ -376,3 +377,35 @@ def _design_table(result: RunResult) -> ReportTable:
         tuple(rows),
         caption="Designs per point (poles of the design loop: design plant and controller)",
     )
+
+
+def monte_carlo_table(mc: dict) -> ReportTable | None:
+    """The Monte Carlo limits of results.json's ``monte_carlo.statistics``: per point, model
+    and limit the metric's median, 95th and 99th percentiles and the probability of exceeding
+    the limit with its 95 % Clopper-Pearson interval; None without statistics."""
+    groups = (mc.get("statistics") or {}).get("groups") or []
+    rows: list[tuple[Any, ...]] = []
+    for g in groups:
+        rows.append(
+            (g["point"], g["model"], "departure", None, None, None, None,
+             g["p_departure"], _interval(g["departure_ci95"]), g["n_ok"])
+        )  # fmt: skip
+        for name, m in g["metrics"].items():
+            for lim in m.get("limits", ()):
+                rows.append(
+                    (g["point"], g["model"], name, f"{lim['op']} {lim['value']:.4g} {lim['unit']}",
+                     m["p50"], m["p95"], m["p99"], lim["p_exceed"], _interval(lim["ci95"]),
+                     lim["n"])
+                )  # fmt: skip
+    if not rows:
+        return None
+    return ReportTable(
+        ("point", "model", "metric", "limit", "p50", "p95", "p99", "P(exceed)", "95 % CI", "n"),
+        tuple(rows),
+        caption="Monte Carlo: percentiles (numpy linear) and probability of exceeding each "
+        "limit (exact Clopper-Pearson 95 % interval); every run in the records file",
+    )
+
+
+def _interval(ci: list | tuple) -> str:
+    return f"[{ci[0]:.3g}, {ci[1]:.3g}]"

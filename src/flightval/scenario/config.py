@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, TypeVar, get_args, get_origin, get_type_hints
 
+from flightval.scenario.schema_uncertainty import UncertaintyConfig
 from flightval.scenario.sections import (
     AircraftConfig,
     AutopilotConfig,
@@ -29,6 +30,7 @@ from flightval.scenario.sections import (
     ScheduleConfig,
     SimulationConfig,
 )
+from flightval.scenario.worst_case import WorstCaseConfig
 
 __all__ = [
     "AircraftConfig",
@@ -44,6 +46,8 @@ __all__ = [
     "ScenarioInfo",
     "ScheduleConfig",
     "SimulationConfig",
+    "UncertaintyConfig",
+    "WorstCaseConfig",
     "to_plain",
 ]
 
@@ -65,6 +69,8 @@ class ScenarioConfig:
     schedule : ``[schedule]``
     simulation : ``[simulation]`` with its ``[[simulation.command]]`` entries
     output : ``[output]``
+    worst_case : ``[worst_case]`` (the worst-case search, ``flightval worst-case``)
+    uncertainty : ``[uncertainty]`` (parameter dispersions, docs/uncertainty.md)
     """
 
     scenario: ScenarioInfo
@@ -76,6 +82,8 @@ class ScenarioConfig:
     schedule: ScheduleConfig
     simulation: SimulationConfig
     output: OutputConfig
+    worst_case: WorstCaseConfig
+    uncertainty: UncertaintyConfig
 
     @classmethod
     def from_validated(cls, data: Mapping[str, Any]) -> ScenarioConfig:

@@ -3,7 +3,7 @@
 Validation (``flightval.scenario.validate``), the README's key table
 (``flightval.scenario.markdown``) and the typed configuration (``flightval.scenario.config``)
 all come from this one schema. ``[simulation]`` and ``[output]`` are in
-``flightval.scenario.schema_sim``.
+``flightval.scenario.schema_sim``, ``[uncertainty]`` in ``flightval.scenario.schema_uncertainty``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,9 @@ from flightval.scenario.choices import (
     NonsquareRule,
 )
 from flightval.scenario.schema_sim import OUTPUT, SIMULATION
+from flightval.scenario.schema_uncertainty import UNCERTAINTY
 from flightval.scenario.spec import Key, Table
+from flightval.scenario.worst_case import WORST_CASE
 
 
 def _scenario_name_problem(name: str) -> str | None:
@@ -338,5 +340,7 @@ SCHEMA = Table(
         ),
         "simulation": SIMULATION,
         "output": OUTPUT,
+        "worst_case": WORST_CASE,
+        "uncertainty": UNCERTAINTY,
     }
 )

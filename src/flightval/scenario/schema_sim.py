@@ -12,6 +12,7 @@ from flightval.scenario.choices import (
     CommandChannel,
     CommandKind,
     GustLevel,
+    LogLevel,
     NodeTrims,
     ReportKind,
 )
@@ -80,6 +81,21 @@ SIMULATION = Table(
         "sensor_noise": Key("bool", default=False, doc="add sensor noise"),
         "monte_carlo_runs": Key(
             "int", default=0, min=0, max=100000, doc="extra seeded runs per point (0: none)"
+        ),
+        "log": Key(
+            "str",
+            default="full",
+            choices=get_args(LogLevel),
+            doc="MCAP log of each deterministic and transition run: full (every sample), "
+            "summary (metadata, events, verdicts, decimated states) or none (no file); the "
+            "run's metrics do not depend on it",
+        ),
+        "monte_carlo_log": Key(
+            "str",
+            default="summary",
+            choices=get_args(LogLevel),
+            doc="MCAP log of each Monte Carlo run: full, summary or none (the records and "
+            "statistics do not depend on it)",
         ),
         "points": Key(
             "list[int]",

@@ -20,6 +20,7 @@ from flightval.scenario.choices import (
     FlightPhase,
     GustLevel,
     GustOutput,
+    LogLevel,
     ModelName,
     NodeTrims,
     NonsquareRule,
@@ -282,6 +283,8 @@ class SimulationConfig:
     seeds : one run per seed and point
     sensor_noise : add sensor noise
     monte_carlo_runs : extra seeded runs per point (0: none)
+    log : what a deterministic (or transition) run writes to its MCAP log
+    monte_carlo_log : what a Monte Carlo run writes to its MCAP log
     points : indices of envelope points to simulate (empty: all)
     designs : indices of [[design]] entries flown together (empty: all controllers)
     scheduled : fly the gain schedule over the grid when every point was designed
@@ -306,6 +309,8 @@ class SimulationConfig:
     seeds: tuple[int, ...]
     sensor_noise: bool
     monte_carlo_runs: int
+    log: LogLevel
+    monte_carlo_log: LogLevel
     points: tuple[int, ...]
     designs: tuple[int, ...]
     scheduled: bool

@@ -1,16 +1,19 @@
-"""Where schedule tasks run: in this process (:class:`Serial`) or in a spawn process pool
-(:func:`make_executor`) whose workers build the model backends once."""
+"""Where schedule tasks run: in this process (:class:`Serial`), in a spawn process pool
+(:func:`make_executor`) whose workers build the model backends once, or on a Dask cluster
+(:func:`schedule_executor` with a scheduler address): the one executor choice of
+:mod:`flightval.executors`, shared with the Monte Carlo sweeps."""
 
 from __future__ import annotations
 
-import multiprocessing
-from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Executor, Future
+from contextlib import contextmanager
 from typing import Any
 
+from flightval.executors import ExecutorChoice, open_executor, process_pool
 from flightval.schedule.nodes import init_worker
 
-__all__ = ["Serial", "make_executor"]
+__all__ = ["Serial", "make_executor", "schedule_executor"]
 
 
 class Serial:
@@ -29,18 +32,35 @@ class Serial:
 def make_executor(
     workers: int, aircraft: str = "f16", models: Iterable[str] = ("casadi",)
 ) -> Executor:
-    """A spawn ``ProcessPoolExecutor`` whose workers build the model backends once.
+    """A spawn ``ProcessPoolExecutor`` whose workers run one BLAS thread each and build the
+    model backends once (``flightval.executors.process_pool``); the caller shuts it down.
 
     Parameters
     ----------
-    workers : number of worker processes
+    workers : number of worker processes [-]
     aircraft : bundled aircraft name or folder
     models : model backends each worker builds at start ('casadi', 'jsbsim')
     """
-    ctx = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(
-        max_workers=int(workers),
-        mp_context=ctx,
-        initializer=init_worker,
-        initargs=(aircraft, tuple(models)),
-    )
+    return process_pool(int(workers), init_worker, (aircraft, tuple(models)))
+
+
+@contextmanager
+def schedule_executor(
+    workers: int = 1,
+    scheduler: str | None = None,
+    aircraft: str = "f16",
+    models: Iterable[str] = ("casadi",),
+) -> Iterator[ExecutorChoice]:
+    """The executor of ``--workers N`` / ``--scheduler ADDRESS`` for schedule tasks, closed on
+    exit (``flightval.executors.open_executor``; ``choice.executor`` is None for workers=1).
+
+    Parameters
+    ----------
+    workers : local worker processes [-] (1: in this process; ignored with a scheduler)
+    scheduler : Dask scheduler address (e.g. 'tcp://127.0.0.1:8786'), or None
+    aircraft : bundled aircraft name or folder the local workers build
+    models : model backends each local worker builds at start ('casadi', 'jsbsim'); Dask
+        workers build them on first use
+    """
+    with open_executor(workers, scheduler, init_worker, (aircraft, tuple(models))) as choice:
+        yield choice

@@ -6,12 +6,16 @@ soon as its nodes are designed (:func:`round_tasks`). Where a pair fails, the mi
 that axis is added to the grid while the new spacing stays at least the minimum
 (:func:`midpoint_insertions`); :func:`refine_grid` repeats until every pair passes, refinement
 is off, the round limit is reached or no midpoint can be added.
+
+Both are written as step generators (:func:`round_steps`, :func:`refine_steps`) that yield the
+futures they wait on; :func:`drive_all` drives several schedules from one thread through one
+executor, and :func:`round_tasks` / :func:`refine_grid` drive one.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Generator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from typing import Any
@@ -27,12 +31,16 @@ __all__ = [
     "Refined",
     "adjacent_pairs",
     "direction_passed",
+    "drive_all",
     "grid_keys",
     "midpoint_insertions",
     "nearest_trim",
     "pair_passed",
     "refine_grid",
+    "refine_steps",
+    "round_steps",
     "round_tasks",
+    "run_steps",
 ]
 
 #: A node (vt_fps [ft/s], alt_ft [ft]).
@@ -163,6 +171,44 @@ def midpoint_insertions(
     return new, blocked
 
 
+#: A step generator: yields the futures it waits on (resumed once one of them is done),
+#: returns its result.
+Steps = Generator[list[Future], None, Any]
+
+
+def run_steps(steps: Steps) -> Any:
+    """Drive one step generator to its end (waiting on its futures); its return value."""
+    return drive_all([steps])[0]
+
+
+def drive_all(all_steps: list[Steps]) -> list[Any]:
+    """Drive several step generators at once, in this thread, each resumed when one of the
+    futures it waits on is done; their return values in order.
+
+    Independent schedules sent through one executor this way keep its workers busy together:
+    no schedule waits for another's last tasks (the serial tail of each).
+    """
+    out: list[Any] = [None] * len(all_steps)
+    waiting: dict[int, list[Future]] = {}
+
+    def advance(i: int) -> None:
+        try:
+            waiting[i] = next(all_steps[i])
+        except StopIteration as stop:
+            waiting.pop(i, None)
+            out[i] = stop.value
+
+    for i in range(len(all_steps)):
+        advance(i)
+    while waiting:
+        union = [f for futs in waiting.values() for f in futs]
+        wait(union, return_when=FIRST_COMPLETED)
+        for i in sorted(waiting):
+            if any(f.done() for f in waiting[i]):
+                advance(i)
+    return out
+
+
 def round_tasks(
     pool: Any,
     s: ScheduleSettings,
@@ -176,6 +222,21 @@ def round_tasks(
     """Design the nodes of the grid not designed yet (one task per VT column, warm-started along
     it); check each node against JSBSim (when asked) and each adjacent pair as soon as its nodes
     are designed. Tasks depend only on the grid and earlier results, never on their order."""
+    run_steps(round_steps(pool, s, vts, alts, st, rounds, say, lins))
+
+
+def round_steps(
+    pool: Any,
+    s: ScheduleSettings,
+    vts: list[float],
+    alts: list[float],
+    st: GridState,
+    rounds: int,
+    say: Callable[[str], None],
+    lins: Mapping[Node, Any] | None = None,
+) -> Steps:
+    """:func:`round_tasks` as a step generator: yields the futures it waits on (for
+    :func:`drive_all`)."""
     base = base_spec(s)
     omega = np.asarray(s.omega_rps, float)
     adjacent = adjacent_pairs(vts, alts)
@@ -224,8 +285,8 @@ def round_tasks(
                 counts["pair"] += 1
         if not pending:
             break
-        done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-        for fut in done:
+        yield list(pending)
+        for fut in [f for f in pending if f.done()]:
             kind, key = pending.pop(fut)
             res = fut.result()
             if kind == "design":
@@ -249,7 +310,21 @@ def refine_grid(
     known: Mapping[Node, NodeResult] | None = None,
     lins: Mapping[Node, Any] | None = None,
 ) -> Refined:
-    """Run rounds of :func:`round_tasks` and midpoint refinement (module docstring).
+    """Run rounds of :func:`round_tasks` and midpoint refinement (module docstring); the
+    parameters are those of :func:`refine_steps`."""
+    result: Refined = run_steps(refine_steps(s, pool, say, known, lins))
+    return result
+
+
+def refine_steps(
+    s: ScheduleSettings,
+    pool: Any,
+    say: Callable[[str], None],
+    known: Mapping[Node, NodeResult] | None = None,
+    lins: Mapping[Node, Any] | None = None,
+) -> Steps:
+    """:func:`refine_grid` as a step generator (for :func:`drive_all`): yields the futures it
+    waits on, returns the :class:`Refined` outcome.
 
     Parameters
     ----------
@@ -272,7 +347,7 @@ def refine_grid(
     while True:
         # 1-2. design the new nodes, check nodes against JSBSim and adjacent pairs
         adjacent = adjacent_pairs(vts, alts)
-        round_tasks(pool, s, vts, alts, state, rounds, say, made)
+        yield from round_steps(pool, s, vts, alts, state, rounds, say, made)
         # 3. refine where a current pair fails
         failing_vt: set[int] = set()
         failing_alt: set[int] = set()

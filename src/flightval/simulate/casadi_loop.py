@@ -2,21 +2,24 @@
 
 One controller period (step k, t_k = k dt):
 
-1. model outputs at (x_k, surfaces_k, gust_k); measurements = S [x; y] + noise_k, read through
-   an integer-sample delay line;
+1. model outputs at (x_k, surfaces_k, gust_k, p); measurements = S [x; y] + noise_k + bias,
+   read through an integer-sample delay line;
 2. controller (discretised, matrices and operating point blended on (vt, alt) from the station
    data given as function *inputs*): v = [meas - y_trim; r_k - r_trim], u = C xc + D v,
    xc+ = A xc + B v;
-3. commands = u_trim + S_cmd u, position-limited; first-order actuators with rate limits and the
-   plant integrated together by RK4 (``plant_substeps`` per period, by default enough for a
-   plant step of at most 0.01 s whatever the controller's rate), commands and gust held over
-   the period (zero-order hold);
+3. commands = u_trim + S_cmd u, position-limited, then delayed by whole controller periods
+   (the surface-command transport delay, ``ActuatorSpec.delay_s``); first-order actuators
+   with rate limits and the plant integrated together by RK4 (``plant_substeps`` per period,
+   by default enough for a plant step of at most 0.01 s whatever the controller's rate),
+   commands and gust held over the period (zero-order hold);
 4. departure check on (x_k, outputs_k) and on the new state: once departed, the whole loop
    state is frozen (no NaN can spread) and the reason code kept.
 
 Everything that may change between runs (dt, xcg, limits, controller matrices, schedule grid,
-selection matrices) is an input, so one compiled function per (model, loop structure) serves a
-schedule, a Monte Carlo sweep or a different rate. The steps run in fixed chunks of
+selection matrices, the model parameter vector p, the actuator bandwidth, the sensor biases,
+the command delay up to the loop's capacity) is an input, so one compiled function per (model,
+loop structure) serves a schedule, a Monte Carlo sweep of dispersed aircraft or a different
+rate; the session's cache key holds the structure, never p. The steps run in fixed chunks of
 ``CHUNK_STEPS`` (one ``mapaccum`` call each): a departed run stops after its chunk, a run of any
 length reuses the same function.
 """
@@ -31,13 +34,19 @@ import numpy as np
 
 from flightval.conventions import STATE_INDEX
 from flightval.errors import InputError
+from flightval.models.parameters import nominal_vector
 from flightval.models.session import ModelSession
 from flightval.simulate.config import SimConfig
 from flightval.simulate.jit import JIT_FLAGS as JIT_FLAGS
 from flightval.simulate.jit import _jit_available, compile_function
 from flightval.simulate.loop_build import _BIG as _BIG
 from flightval.simulate.loop_build import _N_SIG as _N_SIG
-from flightval.simulate.loop_build import CHUNK_STEPS, LoopDims, build_step
+from flightval.simulate.loop_build import (
+    CHUNK_STEPS,
+    N_MODEL_PARAMETERS,
+    LoopDims,
+    build_step,
+)
 from flightval.simulate.result import DEPARTURE_REASONS
 from flightval.simulate.stations import Stations
 
@@ -50,7 +59,8 @@ class CompiledLoop:
 
     Parameters
     ----------
-    f16 : the model's ``casadi.Function`` (x, u, wind, xcg) -> (xdot, y)
+    f16 : the model's parameterised ``casadi.Function`` ``function_p`` (x, u, wind, xcg, p)
+        -> (xdot, y) (a function without ``p`` is accepted: p is then unused)
     dims : loop structure
     jit : compile to C (None: when ``compiler`` is found)
     compiler : C compiler command
@@ -158,15 +168,52 @@ def get_loop(
 ) -> CompiledLoop:
     """The compiled loop for (model, structure), built on first use in ``session`` (None: a
     new loop, owned by the caller)."""
+    f = _loop_function(model)
     if session is None:
-        return CompiledLoop(model.function, dims, jit, compiler)
+        return CompiledLoop(f, dims, jit, compiler)
     key = ("casadi_loop", model_key(model), dims, jit, compiler)
     s = session
-    return s.cached(key, lambda: CompiledLoop(model.function, dims, jit, compiler, session=s))
+    return s.cached(key, lambda: CompiledLoop(f, dims, jit, compiler, session=s))
 
 
-def pack_parameters(stations: Stations, cfg: SimConfig, xcg: float, dims: LoopDims) -> np.ndarray:
+def _loop_function(model: CasadiLoopModel) -> ca.Function:
+    """The model function the loop embeds: ``function_p`` when the model has one."""
+    f_p = getattr(model, "function_p", None)
+    return f_p if f_p is not None else model.function
+
+
+def pack_parameters(
+    stations: Stations,
+    cfg: SimConfig,
+    xcg: float,
+    dims: LoopDims,
+    p: np.ndarray | None = None,
+) -> np.ndarray:
+    """The loop's runtime parameter vector (layout ``LoopDims.n_par``).
+
+    Parameters
+    ----------
+    stations : the discretised controller(s)
+    cfg : run settings (rate, actuator bandwidth, limits, command delay, sensor biases)
+    xcg : centre of gravity [fraction of cbar] (``p``'s ``xcg_shift`` is added by the model)
+    dims : the loop structure
+    p : the CasADi parameter vector (``CASADI_PARAMETERS`` order); None: nominal
+    """
     a = cfg.actuators
+    pm = nominal_vector() if p is None else np.asarray(p, float).ravel()
+    if pm.size != N_MODEL_PARAMETERS:
+        raise InputError(
+            f"parameter vector of {pm.size} entries: expected {N_MODEL_PARAMETERS} "
+            "(flightval.models.parameters.CASADI_PARAMETERS)"
+        )
+    n_delay = cfg.command_delay_steps
+    if n_delay > dims.cmd_delay:
+        raise InputError(
+            f"command delay of {n_delay} periods: the loop holds at most {dims.cmd_delay}"
+        )
+    w_delay = np.zeros(dims.cmd_delay + 1 if dims.cmd_delay else 0)
+    if dims.cmd_delay:
+        w_delay[n_delay] = 1.0
     par = np.concatenate(
         [
             [cfg.dt_s, xcg, a.bandwidth_rps],
@@ -178,6 +225,9 @@ def pack_parameters(stations: Stations, cfg: SimConfig, xcg: float, dims: LoopDi
             stations.vt_grid_fps,
             stations.alt_grid_ft,
             stations.flat().ravel(order="F"),
+            pm,
+            cfg.sensors.bias_vector(stations.measurements),
+            w_delay,
         ]
     )
     if par.size != dims.n_par:
@@ -198,6 +248,7 @@ def loop_dims(stations: Stations, cfg: SimConfig) -> LoopDims:
         cfg.sensors.delay_samples,
         cfg.plant_substep_count,
         "throttle" in stations.commands,
+        cfg.command_delay_capacity,
     )
 
 
@@ -213,10 +264,12 @@ def run_casadi_loop(
     reference: np.ndarray,
     *,
     session: ModelSession | None = None,
+    p: np.ndarray | None = None,
 ) -> dict:
     """Run the compiled loop from (x0, u0); arrays (n, .) in, plain arrays out.
 
-    ``session`` keeps the compiled loop for later runs (None: compiled for this call).
+    ``session`` keeps the compiled loop for later runs (None: compiled for this call); ``p``
+    is the CasADi parameter vector (None: nominal), a runtime input of the compiled loop.
     """
     dims = loop_dims(stations, cfg)
     loop = get_loop(model, dims, cfg.jit, cfg.compiler, session=session)
@@ -232,13 +285,18 @@ def run_casadi_loop(
     z0[:13] = x0
     z0[13:16] = np.clip(u0[1:4], -np.asarray(cfg.actuators.limits_deg), cfg.actuators.limits_deg)
     z0[16] = u0[0]
+    o = 17 + dims.nc
     if dims.delay:
-        # the delay line starts full of the noise-free trim measurements
+        # the delay line starts full of the noise-free (biased) trim measurements
         w = stations.weights(x0[STATE_INDEX["vt"]], x0[STATE_INDEX["alt"]])
         y_trim = np.tensordot(w, stations.y_trim, axes=(0, 0))
-        z0[17 + dims.nc : 17 + dims.nc + dims.nm * dims.delay] = np.tile(y_trim, dims.delay)
+        y_trim = y_trim + cfg.sensors.bias_vector(stations.measurements)
+        z0[o : o + dims.nm * dims.delay] = np.tile(y_trim, dims.delay)
+    o += dims.nm * dims.delay
+    # the command delay line starts full of the start surfaces
+    z0[o : o + 3 * dims.cmd_delay] = np.tile(z0[13:16], dims.cmd_delay)
     seq = np.concatenate([gust, noise, reference], axis=1).T
-    par = pack_parameters(stations, cfg, xcg, dims)
+    par = pack_parameters(stations, cfg, xcg, dims, p)
     t0 = time.perf_counter()
     log, done = loop.run(z0, seq, par)
     wall = time.perf_counter() - t0

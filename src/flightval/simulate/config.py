@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,31 +19,86 @@ SIGNAL_NAMES: tuple[str, ...] = STATE_NAMES + OUTPUT_NAMES
 SURFACES: tuple[str, ...] = ("elevator", "aileron", "rudder")
 
 
+def _delay_steps(delay_s: float, dt_s: float) -> int:
+    """A delay [s] in whole controller periods of ``dt_s`` [s], rounded to the nearest."""
+    return math.floor(delay_s / dt_s + 0.5 + 1e-9)
+
+
 @dataclass(frozen=True)
 class ActuatorSpec:
-    """First-order surface actuators 1/(s/bandwidth + 1) with position and rate limits.
+    """First-order surface actuators 1/(s/bandwidth + 1) with position and rate limits, after
+    a transport delay of the surface commands.
 
     Defaults: Stevens & Lewis App. A.4 (20.2 rad/s; elevator +-25 deg 60 deg/s, aileron
     +-21.5 deg 80 deg/s, rudder +-30 deg 120 deg/s), order elevator, aileron, rudder.
+
+    Attributes
+    ----------
+    bandwidth_rps : actuator pole [rad/s] (a runtime input of the compiled loop)
+    limits_deg, rate_limits_dps : position [deg] and rate [deg/s] limits
+    delay_s : transport delay of the surface commands [s] before the actuators, quantised to
+        whole controller periods (rounded to the nearest; at 100 Hz a resolution of 10 ms):
+        the command computed at t_k drives the actuator from t_(k+n), n = round(delay_s / dt)
+    max_delay_s : the longest delay [s] one compiled loop must fly (the capacity of its delay
+        line, part of the loop's structure); None: ``delay_s``. A Monte Carlo or a search
+        over ``actuator_delay_s`` sets it to the box's upper bound, so that every sample uses
+        the same compiled loop.
     """
 
     bandwidth_rps: float = ACTUATOR_POLE_RPS
     limits_deg: tuple[float, float, float] = (25.0, 21.5, 30.0)
     rate_limits_dps: tuple[float, float, float] = (60.0, 80.0, 120.0)
+    delay_s: float = 0.0
+    max_delay_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("delay_s", "max_delay_s"):
+            v = getattr(self, key)
+            if v is not None and not (math.isfinite(v) and v >= 0.0):
+                raise InputError(f"actuator {key} {v!r}: allowed a finite value >= 0 s")
+        if not (math.isfinite(self.bandwidth_rps) and self.bandwidth_rps > 0.0):
+            raise InputError(
+                f"actuator bandwidth_rps {self.bandwidth_rps!r}: allowed a finite value > 0"
+            )
 
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """Sensor noise (white, per sample, standard deviation in the signal's units) and delay.
+    """Sensor noise (white, per sample, standard deviation in the signal's units), bias and
+    delay.
 
     Attributes
     ----------
     noise_std : {measurement name: standard deviation}, e.g. {'q': 0.001} [rad/s]
     delay_samples : integer sensor delay [controller samples]
+    bias : {measurement name: constant bias} [the signal's convention unit, e.g. rad/s]
+    common_bias : constant bias added to every measured signal [its convention unit] (the
+        ``sensor_bias`` parameter, ``flightval.models.parameters``)
+    noise_scale : multiplier of every ``noise_std`` [-] (the ``sensor_noise`` parameter)
     """
 
     noise_std: dict[str, float] = field(default_factory=dict)
     delay_samples: int = 0
+    bias: dict[str, float] = field(default_factory=dict)
+    common_bias: float = 0.0
+    noise_scale: float = 1.0
+
+    def bias_vector(self, names: tuple[str, ...]) -> np.ndarray:
+        """The bias of each measured signal, ``common_bias + bias.get(name, 0)``, shape
+        (len(names),) [their units].
+
+        Raises
+        ------
+        InputError
+            When ``bias`` names a signal that is not measured.
+        """
+        unknown = sorted(set(self.bias) - set(names))
+        if unknown:
+            raise InputError(
+                f"sensor bias for {unknown}: not measured by the controller; allowed: "
+                f"{', '.join(names)}"
+            )
+        return np.array([self.common_bias + float(self.bias.get(n, 0.0)) for n in names])
 
 
 @dataclass(frozen=True)
@@ -155,6 +211,20 @@ class SimConfig:
         return self.jsbsim_substeps
 
     @property
+    def command_delay_steps(self) -> int:
+        """The surface-command delay flown, in controller periods (``ActuatorSpec.delay_s``
+        rounded to the nearest period)."""
+        return _delay_steps(self.actuators.delay_s, self.dt_s)
+
+    @property
+    def command_delay_capacity(self) -> int:
+        """Capacity of the compiled loop's command delay line [controller periods]: the delay
+        flown or ``ActuatorSpec.max_delay_s``, whichever is longer."""
+        top = self.actuators.max_delay_s
+        cap = 0 if top is None else _delay_steps(top, self.dt_s)
+        return max(cap, self.command_delay_steps)
+
+    @property
     def plant_step_s(self) -> float:
         """The CasADi model's RK4 integration step [s]."""
         return self.dt_s / self.plant_substep_count
@@ -185,3 +255,49 @@ def check_controller(ctrl: LinearController) -> None:
             f"allowed measurements {', '.join(SIGNAL_NAMES)}; commands throttle, "
             + ", ".join(SURFACES)
         )
+
+
+def with_simulation_parameters(cfg: SimConfig, values: Mapping[str, float]) -> SimConfig:
+    """``cfg`` with simulation-side parameters applied (``SIMULATION_PARAMETERS`` of
+    ``flightval.models.parameters``, docs/uncertainty.md, "Nonlinear runs").
+
+    Parameters
+    ----------
+    cfg : the run settings the values act on
+    values : name -> value: ``actuator_bandwidth`` [-] multiplies ``bandwidth_rps``;
+        ``actuator_delay_s`` [s] is added to ``ActuatorSpec.delay_s`` (the sum clipped at 0, a
+        delay cannot be negative; flown in whole controller periods); ``sensor_bias``
+        [measurement unit] is added to ``SensorSpec.common_bias`` (every measured signal, in
+        its convention unit); ``sensor_noise`` [-] multiplies ``SensorSpec.noise_scale``
+
+    Every value acts through a runtime input of the compiled loop (bandwidth, biases, delay
+    selection) or the noise sequence, so no model or loop is rebuilt, as long as the delay
+    stays within ``ActuatorSpec.max_delay_s``.
+
+    Raises
+    ------
+    InputError
+        For a name that is not a simulation-side parameter, or a multiplier <= 0.
+    """
+    from flightval.models.parameters import SIMULATION_PARAMETERS
+
+    allowed = tuple(p.name for p in SIMULATION_PARAMETERS)
+    bad = sorted(set(values) - set(allowed))
+    if bad:
+        raise InputError(
+            f"simulation parameters {bad}: unknown or not simulation-side; allowed: "
+            + ", ".join(allowed)
+        )
+    a, s = cfg.actuators, cfg.sensors
+    for name in ("actuator_bandwidth", "sensor_noise"):
+        if name in values and not float(values[name]) > 0.0:
+            raise InputError(f"parameter {name} = {values[name]!r}: allowed a multiplier > 0")
+    if "actuator_bandwidth" in values:
+        a = replace(a, bandwidth_rps=a.bandwidth_rps * float(values["actuator_bandwidth"]))
+    if "actuator_delay_s" in values:
+        a = replace(a, delay_s=max(0.0, a.delay_s + float(values["actuator_delay_s"])))
+    if "sensor_bias" in values:
+        s = replace(s, common_bias=s.common_bias + float(values["sensor_bias"]))
+    if "sensor_noise" in values:
+        s = replace(s, noise_scale=s.noise_scale * float(values["sensor_noise"]))
+    return replace(cfg, actuators=a, sensors=s)

@@ -3,7 +3,11 @@
 One controller period (step k, t_k = k dt): see ``flightval.simulate.casadi_loop``. The
 carry, sequence, parameter and log layouts are fixed by ``LoopDims``; ``build_step`` returns
 the one-period function that ``casadi_loop.CompiledLoop`` accumulates over ``CHUNK_STEPS``
-steps and compiles (``flightval.simulate.jit``).
+steps and compiles (``flightval.simulate.jit``). The model is embedded as its parameterised
+function ``function_p`` (x, u, wind, xcg, p): the CasADi parameter vector p
+(``flightval.models.parameters.CASADI_PARAMETERS``) is part of the loop's runtime parameters,
+as are the actuator bandwidth, the sensor biases and the selection of the command delay, so
+one compiled loop flies every parameter sample (docs/uncertainty.md, "Nonlinear runs").
 """
 
 from __future__ import annotations
@@ -13,8 +17,11 @@ from dataclasses import dataclass
 import casadi as ca
 
 from flightval.conventions import OUTPUT_INDEX, OUTPUT_NAMES, STATE_INDEX, STATE_NAMES
+from flightval.models.parameters import CASADI_PARAMETERS
 
 CHUNK_STEPS: int = 500
+#: Length of the CasADi parameter vector p carried in the loop's runtime parameters.
+N_MODEL_PARAMETERS: int = len(CASADI_PARAMETERS)
 _N_SIG = len(STATE_NAMES) + len(OUTPUT_NAMES)
 _BIG = 1e30
 _VT, _ALPHA, _BETA, _ALT = (STATE_INDEX[n] for n in ("vt", "alpha", "beta", "alt"))
@@ -23,7 +30,19 @@ _MACH = OUTPUT_INDEX["mach"]
 
 @dataclass(frozen=True)
 class LoopDims:
-    """Structure of a compiled loop (everything that changes the function's shape)."""
+    """Structure of a compiled loop (everything that changes the function's shape).
+
+    Attributes
+    ----------
+    nm, nr, nc, nuc, ng : measurements, references, controller states, commands, gains
+    k_vt, k_alt : schedule grid sizes
+    delay : sensor delay [controller samples]
+    substeps : RK4 plant steps per controller period
+    throttle_commanded : the controller commands the throttle
+    cmd_delay : capacity of the surface-command delay line [controller periods]; the delay
+        flown (0..cmd_delay periods) is a runtime parameter, so the capacity, not the delay,
+        is part of the structure
+    """
 
     nm: int
     nr: int
@@ -35,6 +54,7 @@ class LoopDims:
     delay: int
     substeps: int
     throttle_commanded: bool = True
+    cmd_delay: int = 0
 
     @property
     def nv(self) -> int:
@@ -47,7 +67,7 @@ class LoopDims:
 
     @property
     def n_carry(self) -> int:
-        return 13 + 3 + 1 + self.nc + self.nm * self.delay + 2
+        return 13 + 3 + 1 + self.nc + self.nm * self.delay + 3 * self.cmd_delay + 2
 
     @property
     def n_seq(self) -> int:
@@ -71,6 +91,9 @@ class LoopDims:
             + self.k_vt
             + self.k_alt
             + k * self.station_size
+            + N_MODEL_PARAMETERS
+            + self.nm
+            + (self.cmd_delay + 1 if self.cmd_delay else 0)
         )
 
 
@@ -99,17 +122,32 @@ def build_step(f16: ca.Function, d: LoopDims) -> ca.Function:
     period (``d.substeps`` > 1): the RK4 substep is its own function, called ``substeps`` times
     with the controller's commands and the gust held (zero-order hold), so that the compiled
     code (and its build time) does not grow with the number of substeps.
+
+    ``f16`` is the model's ``function_p`` (x, u, wind, xcg, p); a function without ``p``
+    (x, u, wind, xcg) is accepted too (the p entries of the parameters are then unused).
     """
+    f16 = with_parameter_input(f16)
     if d.substeps == 1:
         return _step_function(f16, d)
     return _held_step_function(f16, d)
 
 
+def with_parameter_input(f16: ca.Function) -> ca.Function:
+    """``f16`` as a function of (x, u, wind, xcg, p): itself when it has the input ``p``,
+    else wrapped with an unused ``p`` of ``N_MODEL_PARAMETERS`` entries."""
+    if f16.n_in() == 5:
+        return f16
+    x, u, w = (ca.SX.sym(n, f16.size1_in(i)) for i, n in enumerate(("x", "u", "wind")))
+    xcg, p = ca.SX.sym("xcg"), ca.SX.sym("p", N_MODEL_PARAMETERS)
+    out = f16(x, u, w, xcg)
+    return ca.Function(f"{f16.name()}_p", [x, u, w, xcg, p], list(out))
+
+
 def _rk4_substep(f16: ca.Function) -> ca.Function:
-    """One RK4 step of plant + actuators: ([x; dl], [thr_c; dc; gust; xcg; omega; rate; h])."""
+    """One RK4 step of plant + actuators: ([x; dl], [thr_c; dc; gust; xcg; omega; rate; h; p])."""
     xs = ca.SX.sym("xs", 16)
-    q = ca.SX.sym("q", 16)
-    thr_c, dc, gust, xcg, omega, rate, h = (
+    q = ca.SX.sym("q", 16 + N_MODEL_PARAMETERS)
+    thr_c, dc, gust, xcg, omega, rate, h, pm = (
         q[0],
         q[1:4],
         q[4:10],
@@ -117,10 +155,11 @@ def _rk4_substep(f16: ca.Function) -> ca.Function:
         q[11],
         q[12:15],
         q[15],
+        q[16:],
     )
 
     def rhs(xx, dd):
-        xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg)
+        xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg, pm)
         return xd, ca.fmin(ca.fmax(omega * (dc - dd), -rate), rate)
 
     xn, dn = _rk4(rhs, xs[0:13], xs[13:16], h)
@@ -150,9 +189,9 @@ def _held_step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
     xe = ca.SX.sym("xe", 16)
     held: dict = {}
 
-    def plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0):
+    def plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0, pm):
         held["xs"] = ca.vertcat(x, dl)
-        held["q"] = ca.vertcat(thr_c, dc, gust, xcg, omega, rate, dt / d.substeps)
+        held["q"] = ca.vertcat(thr_c, dc, gust, xcg, omega, rate, dt / d.substeps, pm)
         return xe[0:13], xe[13:16]
 
     z_next, log = _step_exprs(f16, d, z, s, p, plant)
@@ -175,11 +214,11 @@ def _step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
     s = ca.SX.sym("s", d.n_seq)
     p = ca.SX.sym("p", d.n_par)
 
-    def plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0):
+    def plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0, pm):
         h = dt / d.substeps
 
         def rhs(xx, dd):
-            xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg)
+            xd, _ = f16(xx, ca.vertcat(thr_c, dd), gust, xcg, pm)
             return xd, ca.fmin(ca.fmax(omega * (dc - dd), -rate), rate)
 
         xn, dn = x, dl
@@ -199,7 +238,8 @@ def _step_function(f16: ca.Function, d: LoopDims) -> ca.Function:
 
 def _step_exprs(f16: ca.Function, d: LoopDims, z, s, p, plant) -> tuple[ca.SX, ca.SX]:
     """(carry_next, log) of one period as SX expressions of (z, s, p); ``plant(x, dl, thr_c,
-    dc, gust, xcg, omega, rate, dt, xdot0) -> (x_next, dl_next)`` integrates the period."""
+    dc, gust, xcg, omega, rate, dt, xdot0, p_model) -> (x_next, dl_next)`` integrates the
+    period."""
     nm, nr, nc, nu = d.nm, d.nr, d.nc, d.nuc
 
     def take(vec, start, n):
@@ -212,6 +252,7 @@ def _step_exprs(f16: ca.Function, d: LoopDims, z, s, p, plant) -> tuple[ca.SX, c
     thr, o = take(z, o, 1)
     xc, o = take(z, o, nc)
     buf, o = take(z, o, nm * d.delay)
+    cbuf, o = take(z, o, 3 * d.cmd_delay)
     dep, o = take(z, o, 1)
     code, o = take(z, o, 1)
     # sequences
@@ -232,12 +273,15 @@ def _step_exprs(f16: ca.Function, d: LoopDims, z, s, p, plant) -> tuple[ca.SX, c
     g_alt, o = take(p, o, d.k_alt)
     k = d.k_vt * d.k_alt
     st, o = take(p, o, k * d.station_size)
+    pm, o = take(p, o, N_MODEL_PARAMETERS)
+    bias, o = take(p, o, nm)
+    w_delay, o = take(p, o, d.cmd_delay + 1 if d.cmd_delay else 0)
     S = ca.reshape(s_meas, nm, _N_SIG)
     Sc = ca.reshape(s_cmd, 4, nu)
 
     # measurements at t_k
-    xdot0, yout = f16(x, ca.vertcat(thr, dl), gust, xcg)
-    meas = ca.mtimes(S, ca.vertcat(x, yout)) + noise
+    xdot0, yout = f16(x, ca.vertcat(thr, dl), gust, xcg, pm)
+    meas = ca.mtimes(S, ca.vertcat(x, yout)) + noise + bias
     if d.delay > 0:
         used = buf[0:nm]
         buf_next = ca.vertcat(buf[nm:], meas)
@@ -266,9 +310,22 @@ def _step_exprs(f16: ca.Function, d: LoopDims, z, s, p, plant) -> tuple[ca.SX, c
     # evaluation at t_k is also the first RK4 stage
     thr_c = ca.fmin(ca.fmax(u_cmd[0], 0.0), 1.0) if d.throttle_commanded else thr
     dc = ca.fmin(ca.fmax(u_cmd[1:4], -lim), lim)
+    if d.cmd_delay > 0:
+        # transport delay of the surface commands by n whole periods: one-hot weights w
+        # (w_n = 1) over [dc_k, dc_(k-1), .., dc_(k-cmd_delay)]; cbuf holds the oldest first
+        past = [
+            cbuf[3 * (d.cmd_delay - i) : 3 * (d.cmd_delay - i + 1)]
+            for i in range(1, d.cmd_delay + 1)
+        ]
+        dc_act = w_delay[0] * dc
+        for i, c in enumerate(past, start=1):
+            dc_act = dc_act + w_delay[i] * c
+        cbuf_next = ca.vertcat(cbuf[3:], dc)
+    else:
+        dc_act, cbuf_next = dc, cbuf
 
     # plant + actuators, RK4 over the period (commands and gust held)
-    xn, dn = plant(x, dl, thr_c, dc, gust, xcg, omega, rate, dt, xdot0)
+    xn, dn = plant(x, dl, thr_c, dc_act, gust, xcg, omega, rate, dt, xdot0, pm)
 
     # departure
     def finite(vec):
@@ -292,8 +349,8 @@ def _step_exprs(f16: ca.Function, d: LoopDims, z, s, p, plant) -> tuple[ca.SX, c
     bad = reason > 0.5
     dep_now = ca.fmax(dep, bad)
     code_now = ca.if_else(dep > 0.5, code, reason)
-    z_new = ca.vertcat(xn, dn, thr_c, xc_next, buf_next, dep_now, code_now)
-    z_keep = ca.vertcat(x, dl, thr, xc, buf, dep_now, code_now)
+    z_new = ca.vertcat(xn, dn, thr_c, xc_next, buf_next, cbuf_next, dep_now, code_now)
+    z_keep = ca.vertcat(x, dl, thr, xc, buf, cbuf, dep_now, code_now)
     z_next = ca.if_else(dep_now > 0.5, z_keep, z_new)
     log = ca.vertcat(x, yout, thr_c, dc, dl, xc, meas, gains, dep_now, code_now)
     return z_next, log

@@ -5,24 +5,40 @@ loops between cases. The executor entry points (``worker_batch`` for a process p
 ``run_batch_until`` for Dask) run in worker processes, which cannot receive the caller's
 session: they use the worker process's own session, ``worker_session()``, set by the pool
 initializer ``warm_worker`` (or made on first use) and kept for the worker's lifetime.
+
+Per case, besides the closed-loop run: the gust history (its filter discretised once per
+session and condition, :func:`_gust`), the record's metrics for the statistics
+(:func:`run_metrics`, from the in-memory run, whatever the log holds) and the log, written as
+the case asks (``log_mode`` 'full' or 'summary'; no ``log_path``: none).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import traceback
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from flightval.abort import RunAborted, abort_requested, install_worker_handlers, worker_busy
 from flightval.design.controller import LinearController
 from flightval.models.protocol import AircraftModel
 from flightval.models.session import ModelSession, set_worker_session, worker_session
 from flightval.schedule.flown import ControllerSchedule
+from flightval.simulate.config import SURFACES, ActuatorSpec, SimConfig
 from flightval.simulate.mc_records import MonteCarloCase, MonteCarloRecord
-from flightval.simulate.result import SimResult
+from flightval.simulate.result import SimResult, field_name
 from flightval.trim import FlightCondition, TrimResult
-from flightval.turbulence import DrydenParameters
+from flightval.turbulence import (
+    DrydenFilter,
+    DrydenParameters,
+    GustHistory,
+    dryden_filter,
+    dryden_parameters,
+    generate_gusts,
+)
 
 if TYPE_CHECKING:
     from flightval.models.casadi_f16 import CasadiF16
@@ -62,9 +78,116 @@ def _controller(
     return c if isinstance(c, (LinearController, ControllerSchedule)) else c(model, trim)
 
 
+@dataclass(frozen=True, eq=False)
+class _DiscretisedFilter(DrydenFilter):
+    """A Dryden filter with its exact discretisation at one step and its stationary
+    covariance computed once (``generate_gusts`` asks for both per record)."""
+
+    dt_s: float = 0.0
+    ad: np.ndarray | None = None
+    qd: np.ndarray | None = None
+    covariance: np.ndarray | None = None
+
+    def discretize(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        if dt_s == self.dt_s and self.ad is not None and self.qd is not None:
+            return self.ad, self.qd
+        return super().discretize(dt_s)
+
+    def state_covariance(self) -> np.ndarray:
+        return self.covariance if self.covariance is not None else super().state_covariance()
+
+
+def _gust(session: ModelSession, case: MonteCarloCase) -> GustHistory | None:
+    """The case's gust history, as ``runner.make_gust`` makes it (the same numbers), its filter
+    discretised once per session, parameters, airspeed and step."""
+    if case.turbulence is None:
+        return None
+    cfg, cond = case.config, case.condition
+    params = (
+        case.turbulence
+        if isinstance(case.turbulence, DrydenParameters)
+        else dryden_parameters(max(cond.alt_ft, 0.0), case.turbulence)
+    )
+
+    def build() -> _DiscretisedFilter:
+        f = dryden_filter(params, cond.vt_fps)
+        ad, qd = f.discretize(cfg.dt_s)
+        fields = {k: getattr(f, k) for k in ("A", "B", "C", "vt_fps", "params", "names", "blocks")}
+        return _DiscretisedFilter(**fields, dt_s=cfg.dt_s, ad=ad, qd=qd,
+                                  covariance=f.state_covariance())  # fmt: skip
+
+    filt = session.cached(("mc-gust-filter", params, float(cond.vt_fps), cfg.dt_s), build)
+    from flightval.simulate.runner import run_seeds
+
+    return generate_gusts(filt, cfg.dt_s, cfg.n_steps, run_seeds(case.seed)[0])
+
+
+def run_metrics(
+    res: SimResult, channels: tuple[str, ...], actuators: ActuatorSpec, duration_s: float
+) -> dict[str, float]:
+    """The metrics of one run for the sweep's statistics (units in the names).
+
+    ``alpha_max_deg``, ``alpha_min_deg``, ``nz_max_g``, ``nz_min_g``, ``q_max_abs_rps``:
+    extremes over the run; ``rms_alpha_rad``, ``rms_q_rps``, ``rms_nz_g``: RMS deviation from
+    the trim after the first min(2 s, duration / 2), as the deterministic gust response;
+    ``<surface>_peak_deg`` and ``<surface>_peak_rate_dps`` (``requirements.response
+    .surface_peaks``); ``position_saturation_<surface>_s``, ``rate_saturation_<surface>_s``,
+    ``throttle_saturation_s`` and per commanded channel ``tracking_max_<field>`` and
+    ``tracking_rms_<field>`` (``flightval.simulate.monitor.monitor_run``). A departed run's
+    values are over what it flew (NaN when its states are not finite).
+    """
+    from flightval.requirements.response import surface_peaks
+    from flightval.simulate.monitor import monitor_run
+
+    rep = monitor_run(res, channels, actuators=actuators)
+    t_from = min(2.0, duration_s / 2)
+    flown = res.n > 0 and res.t_s[-1] >= t_from  # a run that departed before t_from: NaN
+
+    def rms(name: str) -> float:
+        return res.rms_deviation(name, t_from) if flown else math.nan
+
+    q = res.signal("q")
+    m: dict[str, float] = {
+        "alpha_max_deg": math.degrees(rep.alpha_max_rad),
+        "alpha_min_deg": math.degrees(rep.alpha_min_rad),
+        "nz_max_g": rep.nz_max_g,
+        "nz_min_g": rep.nz_min_g,
+        "q_max_abs_rps": float(np.max(np.abs(q))) if q.size else math.nan,
+        "rms_alpha_rad": rms("alpha"),
+        "rms_q_rps": rms("q"),
+        "rms_nz_g": rms("nz"),
+    }
+    peaks = surface_peaks(res.t_s, {s: res.surfaces_deg[:, k] for k, s in enumerate(SURFACES)})
+    for s, (pos, rate) in peaks.items():
+        m[f"{s}_peak_deg"] = pos
+        m[f"{s}_peak_rate_dps"] = rate
+    for s in SURFACES:
+        m[f"position_saturation_{s}_s"] = rep.position_saturation_s[s]
+        m[f"rate_saturation_{s}_s"] = rep.rate_saturation_s[s]
+    m["throttle_saturation_s"] = rep.throttle_saturation_s
+    for t in rep.tracking:
+        m[f"tracking_max_{field_name(t.channel)}"] = t.max_abs
+        m[f"tracking_rms_{field_name(t.channel)}"] = t.rms
+    return m
+
+
+def _tracked(case: MonteCarloCase, res: SimResult) -> tuple[str, ...]:
+    """The commanded channels of a case that the run has a reference of."""
+    out: list[str] = []
+    for c in case.commands:
+        sig = getattr(c, "signal", None)
+        if sig in res.reference_names and sig not in out:
+            out.append(sig)
+    return tuple(out)
+
+
 def _summary(res: SimResult, case: MonteCarloCase, log_path: str | None) -> MonteCarloRecord:
-    d = res.to_dict()
-    d.pop("events", None)
+    """The record of a finished run (the fields ``SimResult.to_dict`` has, without its
+    events and info)."""
+    from flightval.conventions import STATE_NAMES
+
+    cfg: SimConfig = case.config
+    last = {field_name(s): float(v) for s, v in zip(STATE_NAMES, res.x[-1], strict=True)}
     return MonteCarloRecord(
         case_id=case.case_id,
         ok=True,
@@ -75,11 +198,18 @@ def _summary(res: SimResult, case: MonteCarloCase, log_path: str | None) -> Mont
         departed=res.departed,
         departure_reason=res.departure_reason,
         departure_time_s=res.departure_time_s,
-        rms_deviation=d["rms_deviation"],
-        max_abs_surface_deg=d["max_abs_surface_deg"],
-        final_state=d["final_state"],
+        rms_deviation={
+            field_name(s): res.rms_deviation(s) for s in ("alpha", "q", "nz", "beta", "p")
+        },
+        max_abs_surface_deg={
+            field_name(s): float(np.max(np.abs(res.surfaces_deg[:, i])))
+            for i, s in enumerate(SURFACES)
+        },
+        final_state=last,
         wall_time_s=res.wall_time_s,
         log_path=log_path,
+        point=case.group,
+        metrics=run_metrics(res, _tracked(case, res), cfg.actuators, cfg.duration_s),
     )
 
 
@@ -92,18 +222,12 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
     if session is None:
         with ModelSession() as private:
             return run_case(case, session=private)
-    from flightval.simulate.runner import make_gust, simulate_casadi, simulate_jsbsim
+    from flightval.simulate.runner import simulate_casadi, simulate_jsbsim
 
     try:
         cfg = case.config
         cond = case.condition
-        params = case.turbulence if isinstance(case.turbulence, DrydenParameters) else None
-        intensity = case.turbulence if isinstance(case.turbulence, str) else None
-        gust = (
-            make_gust(cond.vt_fps, cond.alt_ft, cfg, case.seed, intensity, params)
-            if case.turbulence is not None
-            else None
-        )
+        gust = _gust(session, case)
         res: SimResult
         if case.model == "casadi":
             model = _casadi_model(session, case)
@@ -157,6 +281,7 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
                 channels=res.channels(),
                 events=res.events,
                 metadata=case.log_metadata,
+                mode=case.log_mode,
             )
         return _summary(res, case, None if case.log_path is None else str(case.log_path))
     except Exception as exc:  # a single failed run must not lose the sweep
@@ -209,10 +334,13 @@ def run_batch_until(cases: list[MonteCarloCase], stop_event: str) -> list[MonteC
     session = worker_session()
     stop = Event(stop_event)
     out = []
-    for c in cases:
-        if stop.is_set():
-            break
-        out.append(run_case(c, session=session))
+    from flightval.executors import blas_threads
+
+    with blas_threads(1):  # a Dask worker may share its process with others
+        for c in cases:
+            if stop.is_set():
+                break
+            out.append(run_case(c, session=session))
     return out
 
 

@@ -8,34 +8,46 @@ process (``workers=0``), the sweep uses the ``session`` passed in. A case that f
 reported with its error; the others are kept. Every case carries its own ``SeedSequence``, so
 results do not depend on the number of workers or on scheduling.
 
-Executors: a ``ProcessPoolExecutor`` with the 'spawn' context by default; any
-``concurrent.futures.Executor`` passed in; or a Dask cluster via ``scheduler='tcp://HOST:PORT'``
-(``distributed.Client(address).get_executor()``).
+Records are streamed as batches complete: each goes to the records file (JSON lines,
+``records_path``), into the statistics (``flightval.simulate.mc_statistics``, which see the
+values in case-index order whatever the order of arrival) and, only when asked
+(``keep_records``), into the result; a sweep of 1e5 runs holds none of them.
+
+Executors: a ``ProcessPoolExecutor`` with the 'spawn' context by default, its workers started
+with one BLAS thread each (``flightval.executors.process_pool``; a sweep in this process runs
+under ``blas_threads(1)`` likewise); any ``concurrent.futures.Executor`` passed in; or a Dask
+cluster via ``scheduler='tcp://HOST:PORT'`` (``distributed.Client(address).get_executor()``).
 
 Layout: cases, records and results in ``mc_records``; running cases in ``mc_worker``;
-executors and stopping here (every name is re-exported from this module).
+statistics in ``mc_statistics``; executors and stopping here (the names are re-exported).
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import sys
 import time
 import uuid
+from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from contextlib import ExitStack
+from pathlib import Path
 
 from flightval.abort import RunAborted, abort_requested
+from flightval.executors import blas_threads, dask_client, process_pool
 from flightval.models.session import ModelSession
 from flightval.simulate.mc_records import ControllerFactory as ControllerFactory
 from flightval.simulate.mc_records import (
     MonteCarloCase,
     MonteCarloRecord,
     MonteCarloResult,
+    RecordsWriter,
+    iter_records,
     make_cases,
+    read_records,
 )
+from flightval.simulate.mc_statistics import MetricLimit, StatisticsAccumulator
 from flightval.simulate.mc_worker import (
     run_batch,
     run_batch_until,
@@ -43,6 +55,10 @@ from flightval.simulate.mc_worker import (
     warm_worker,
     worker_batch,
 )
+
+#: Batches per worker by default: few enough that per-task costs (pickling, IPC) stay small,
+#: enough that the workers finish together (the last batch idles the others for its length).
+TASKS_PER_WORKER: int = 8
 
 #: Seconds a stopped pool's workers get to finish the log they write before they are killed.
 WORKER_STOP_GRACE_S: float = 2.0
@@ -92,7 +108,44 @@ def _stop_executor(executor, futures) -> None:
         executor.shutdown(wait=False)
 
 
-def _collect_stopped(futures: dict, records: list) -> None:
+class _Sink:
+    """Where a sweep's records go as they arrive: the records file, the statistics, and the
+    records kept for the result (``keep``), each once per case (one byte per case marks it)."""
+
+    def __init__(
+        self, n: int, path: str | Path | None, limits: Iterable[MetricLimit], keep: bool
+    ) -> None:
+        self.writer = RecordsWriter(path) if path is not None else None
+        self.stats = StatisticsAccumulator(limits)
+        self.kept: dict[int, MonteCarloRecord] | None = {} if keep else None
+        self.done = bytearray(n)
+        self.n_done = 0
+
+    def add(self, start: int, records: Iterable[MonteCarloRecord]) -> None:
+        for i, rec in enumerate(records, start):
+            if i >= len(self.done) or self.done[i]:
+                continue
+            self.done[i] = 1
+            self.n_done += 1
+            if self.writer is not None:
+                self.writer.write(i, rec)
+            self.stats.add(i, rec)
+            if self.kept is not None:
+                self.kept[i] = rec
+        if self.writer is not None:
+            self.writer.flush()
+
+    def result(self, wall_time_s: float, kind: str, workers: int | None) -> MonteCarloResult:
+        kept = () if self.kept is None else tuple(self.kept[i] for i in sorted(self.kept))
+        path = None if self.writer is None else str(self.writer.path)
+        return MonteCarloResult(kept, wall_time_s, kind, workers, self.stats.finish(), path)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+def _collect_stopped(futures: dict, sink: _Sink) -> None:
     """Best effort, after a stop: the records of batches that ended meanwhile, whole or in
     part (a stopped pool worker sends back the cases it finished with its RunAborted; a Dask
     batch stopped by the stop event returns the cases it ran)."""
@@ -104,18 +157,16 @@ def _collect_stopped(futures: dict, records: list) -> None:
             done = getattr(exc, "records", None) if exc is not None else fut.result(timeout=0)
         except Exception:  # cancelled or not available: nothing to collect
             continue
-        for i, rec in enumerate(done or ()):
-            if b.start + i < b.stop and records[b.start + i] is None:
-                records[b.start + i] = rec
+        sink.add(b.start, list(done or ())[: len(b)])
 
 
-def _partial(records, cases, t0: float, kind: str, workers) -> dict:
-    """The records of the runs that finished before a sweep was stopped."""
-    done = tuple(r for r in records if r is not None)
-    out = MonteCarloResult(done, time.perf_counter() - t0, kind, workers).to_dict()
-    out["n_cases"] = len(cases)
-    out["n_finished"] = len(done)
-    out["n_not_run"] = len(cases) - len(done)
+def _partial(sink: _Sink, n_cases: int, t0: float, kind: str, workers) -> dict:
+    """The counts and statistics of the runs that finished before a sweep was stopped."""
+    out = sink.result(time.perf_counter() - t0, kind, workers).to_dict()
+    n_done = sink.n_done
+    out["n_cases"] = n_cases
+    out["n_finished"] = n_done
+    out["n_not_run"] = n_cases - n_done
     out["aborted"] = True
     return out
 
@@ -133,8 +184,12 @@ def run_monte_carlo(
     batch_size: int | None = None,
     *,
     session: ModelSession | None = None,
+    records_path: str | Path | None = None,
+    limits: Sequence[MetricLimit] = (),
+    keep_records: bool | None = None,
 ) -> MonteCarloResult:
-    """Run cases through an executor and collect one plain record per case (case order).
+    """Run cases through an executor; stream one record per case to the records file and the
+    statistics.
 
     Parameters
     ----------
@@ -144,19 +199,30 @@ def run_monte_carlo(
     scheduler : Dask scheduler address (e.g. 'tcp://127.0.0.1:8786'): the sweep runs on that
         cluster through ``distributed.Client(address).get_executor()``
     progress : show a progress bar on stderr
-    batch_size : cases per task (default: about four tasks per worker)
+    batch_size : cases per task (default: about eight tasks per worker, so that the last
+        batches leave a worker idle for a short time only; a batch pickles each shared trim,
+        controller and log metadata once)
     session : the session of cases run in this process (``workers=0``; None: a private one for
         this call). Worker processes use their own worker session.
+    records_path : write every record here as it completes (JSON lines, ``read_records``);
+        None: no file
+    limits : requirement limits whose probability of exceedance the statistics estimate
+    keep_records : keep the records in the result, in case order (default: when there is no
+        records file)
     """
     cases = list(cases)
+    keep = records_path is None if keep_records is None else keep_records
     t0 = time.perf_counter()
     client = stop_event = None
     pool: ProcessPoolExecutor | None = None  # the pool made (and shut down) here
     kind = "given"
+    stack = ExitStack()
+    sink = _Sink(len(cases), records_path, limits, keep)
+    stack.callback(sink.close)
     if scheduler is not None:
-        from distributed import Client, Event
+        from distributed import Event
 
-        client = Client(scheduler)
+        client = dask_client(scheduler)
         executor = client.get_executor()
         stop_name = f"flightval-stop-{uuid.uuid4().hex}"
         stop_event = Event(stop_name, client=client)
@@ -164,22 +230,17 @@ def run_monte_carlo(
         kind = f"dask {scheduler}"
     elif executor is None and workers != 0:
         n_workers = workers or os.cpu_count() or 1
-        executor = pool = ProcessPoolExecutor(
-            max_workers=n_workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=warm_worker,
-            initargs=(cases[0] if cases else None,),
-        )
+        executor = pool = process_pool(n_workers, warm_worker, (cases[0] if cases else None,))
         kind = "process pool (spawn)"
     else:
         n_workers = workers or 1
         kind = "in process" if executor is None else type(executor).__name__
-    size = batch_size or max(1, math.ceil(len(cases) / (4 * n_workers)))
+    size = batch_size or max(1, math.ceil(len(cases) / (TASKS_PER_WORKER * n_workers)))
     batches = _batches(len(cases), size)
-    records: list[MonteCarloRecord | None] = [None] * len(cases)
     bar = None
     futures: dict = {}
     stopped = False
+    workers_out = None if executor is None and workers == 0 else n_workers
     try:
         if progress:
             from rich.console import Console
@@ -189,11 +250,12 @@ def run_monte_carlo(
             bar.start()
             task = bar.add_task("Monte Carlo", total=len(cases))
         if executor is None:
-            with ExitStack() as stack:
+            with ExitStack() as own:
                 if session is None:
-                    session = stack.enter_context(ModelSession())
+                    session = own.enter_context(ModelSession())
+                own.enter_context(blas_threads(1))  # as in a worker process
                 for b in batches:
-                    records[b.start : b.stop] = run_batch(cases[b.start : b.stop], session=session)
+                    sink.add(b.start, run_batch(cases[b.start : b.stop], session=session))
                     if bar:
                         bar.advance(task, len(b))
         else:
@@ -207,17 +269,19 @@ def run_monte_carlo(
                     executor.submit(worker_batch, cases[b.start : b.stop]): b for b in batches
                 }
             for fut in as_completed(futures):
-                b = futures[fut]
+                b = futures.pop(fut)  # its records are dropped once streamed
                 try:
                     out = fut.result()
                 except (Exception, RunAborted) as exc:  # the worker died or was stopped
                     if isinstance(exc, RunAborted) and abort_requested() is not None:
+                        futures[fut] = b  # its finished cases are collected below
                         raise  # this process was signalled (the handler ran in result())
                     out = [
                         MonteCarloRecord.failed(c, f"worker failed: {type(exc).__name__}: {exc}")
                         for c in cases[b.start : b.stop]
                     ]
-                records[b.start : b.stop] = out
+                sink.add(b.start, out)
+                del fut, out
                 if bar:
                     bar.advance(task, len(b))
     except BaseException as exc:  # a signal (RunAborted, KeyboardInterrupt) or a crash here
@@ -227,16 +291,15 @@ def run_monte_carlo(
             bar = None
         if pool is not None:
             _stop_pool(pool, futures)
-            _collect_stopped(futures, records)
+            _collect_stopped(futures, sink)
         elif client is not None:  # the Dask executor made here
             _stop_dask(executor, futures, stop_event)
-            _collect_stopped(futures, records)
+            _collect_stopped(futures, sink)
         else:  # an executor given by the caller is not shut down here: its queued work is
             for f in futures:
                 f.cancel()
-        workers_out = None if executor is None and workers == 0 else n_workers
-        try:  # any exception carries the partial records out (read with getattr)
-            setattr(exc, "monte_carlo", _partial(records, cases, t0, kind, workers_out))  # noqa: B010
+        try:  # any exception carries the partial statistics out (read with getattr)
+            setattr(exc, "monte_carlo", _partial(sink, len(cases), t0, kind, workers_out))  # noqa: B010
         except AttributeError:
             pass
         raise
@@ -247,20 +310,19 @@ def run_monte_carlo(
             pool.shutdown(wait=True)
         if client is not None:
             client.close()
-    return MonteCarloResult(
-        tuple(r for r in records if r is not None),  # every batch has filled its slots
-        time.perf_counter() - t0,
-        kind,
-        None if executor is None and workers == 0 else n_workers,
-    )
+        stack.close()
+    return sink.result(time.perf_counter() - t0, kind, workers_out)
 
 
 __all__ = [
     "ControllerFactory",
+    "MetricLimit",
     "MonteCarloCase",
     "MonteCarloRecord",
     "MonteCarloResult",
+    "iter_records",
     "make_cases",
+    "read_records",
     "run_batch",
     "run_batch_until",
     "run_case",

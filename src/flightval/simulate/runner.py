@@ -4,6 +4,7 @@
 (``flightval.simulate.casadi_loop``); ``simulate_jsbsim`` drives JSBSim's F-16 through its
 stepping session with the same sampled controller, the same actuator law and the same
 sequences (translational gusts only: JSBSim's rotational turbulence is read-only).
+Both apply the simulation-side parameters of ``SimConfig`` alike (docs/uncertainty.md).
 """
 
 from __future__ import annotations
@@ -75,8 +76,9 @@ def make_gust(
 
 
 def make_noise(names: tuple[str, ...], cfg: SimConfig, seed=0) -> np.ndarray:
-    """White sensor noise (n, nm) from the run seed's second child; std per name."""
+    """White sensor noise (n, nm) from the run seed's second child; std per name x scale."""
     std = np.array([float(cfg.sensors.noise_std.get(n, 0.0)) for n in names])
+    std = std * cfg.sensors.noise_scale
     unknown = sorted(set(cfg.sensors.noise_std) - set(names))
     if unknown:
         raise InputError(
@@ -153,6 +155,7 @@ def simulate_casadi(
     seed=0,
     xcg: float | None = None,
     session: ModelSession | None = None,
+    p: np.ndarray | None = None,
 ) -> SimResult:
     """Closed-loop run of the CasADi model from its trim.
 
@@ -160,7 +163,7 @@ def simulate_casadi(
     ----------
     model : ``flightval.models.casadi_f16.CasadiF16``
     trim : the model's trim at the run's flight condition (start point, operating point of a
-        single controller)
+        single controller); with a dispersed ``p`` the trim made with it (``trim(cond, p=p)``)
     controller : a ``LinearController`` (deviations about ``trim``) or a ``ControllerSchedule``
     cfg : rates, actuators, sensors, limits
     commands : reference commands (``flightval.simulate.commands``)
@@ -168,6 +171,9 @@ def simulate_casadi(
     seed : run seed (int or SeedSequence) for the sensor noise
     xcg : centre of gravity [fraction of cbar] (default: the trim condition's)
     session : keeps the compiled closed loop for later runs (None: compiled for this call)
+    p : CasADi parameter vector (``parameter_vector({...})``), a runtime input of the compiled
+        loop; None: nominal. The run's own trim outputs use ``p``, a schedule's node trims
+        (stored design data) are nominal; simulation-side parameters act through ``cfg``.
     """
     cfg = cfg or SimConfig()
     if not trim.converged:
@@ -175,7 +181,8 @@ def simulate_casadi(
     xcg = float(trim.condition.xcg if xcg is None else xcg)
 
     def model_eval(t: TrimResult) -> np.ndarray:
-        return model.evaluate(t.x, t.u, None, t.condition.xcg)[1]
+        pe = p if t is trim else None
+        return model.evaluate(t.x, t.u, None, t.condition.xcg, p=pe)[1]  # type: ignore[call-arg]
 
     st = _stations_for(model_eval, controller, trim, cfg)
     n = cfg.n_steps
@@ -196,6 +203,7 @@ def simulate_casadi(
         noise,
         ref,
         session=session,
+        p=p,
     )
     k = out["n"]
     t_end = float(t_s[k - 1]) if k else 0.0
@@ -249,6 +257,7 @@ def simulate_casadi(
             "plant_substeps": cfg.plant_substeps,
             "gust": gust.to_dict() if gust is not None else None,
             "seed": str(as_seed_sequence(seed).entropy),
+            "parameters": None if p is None else [float(v) for v in np.ravel(p)],
         },
     )
 
@@ -368,7 +377,11 @@ def simulate_jsbsim(
     decay = 1.0 - math.exp(-cfg.actuators.bandwidth_rps * h)
     dl = np.clip(u0[1:4], -lim, lim)
     xc = np.zeros(nc)
-    delay = deque([st.S_meas @ np.concatenate([x0, y0]) for _ in range(cfg.sensors.delay_samples)])
+    bias = cfg.sensors.bias_vector(st.measurements)
+    m0 = st.S_meas @ np.concatenate([x0, y0]) + bias
+    delay = deque([m0.copy() for _ in range(cfg.sensors.delay_samples)])
+    # surface-command transport delay (whole controller periods), full of the start surfaces
+    cmd_delay = deque([dl.copy() for _ in range(cfg.command_delay_steps)])
     dlim = cfg.limits.vector()
     scheduled = kv * ka > 1
     logs = {
@@ -395,7 +408,7 @@ def simulate_jsbsim(
             code = 6
         else:
             code = 0
-        meas = st.S_meas @ np.concatenate([x, y]) + noise[k]
+        meas = st.S_meas @ np.concatenate([x, y]) + noise[k] + bias
         if delay:
             delay.append(meas)
             used = delay.popleft()
@@ -415,6 +428,9 @@ def simulate_jsbsim(
         if code:
             departed, reason, k_done = True, DEPARTURE_REASONS[code], k + 1
             break
+        if cmd_delay:
+            cmd_delay.append(dc)
+            dc = cmd_delay.popleft()
         for _ in range(cfg.jsbsim_substep_count):
             # the body-axis gust is held over the period as in the CasADi loop: re-written at
             # every JSBSim step, as JSBSim's NED gust at the current attitude

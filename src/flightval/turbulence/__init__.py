@@ -32,12 +32,19 @@ Q_d from Van Loan's method), a stationary initial state, and ``numpy.random.Seed
 per record, so a seed gives the same history whatever the scheduling.
 
 The code is split into :mod:`~flightval.turbulence.parameters` (intensities and scale lengths),
-:mod:`~flightval.turbulence.filters` (shaping filters) and :mod:`~flightval.turbulence.generate`
-(gust records, seeds). Every public name is importable from here.
+:mod:`~flightval.turbulence.filters` (shaping filters), :mod:`~flightval.turbulence.generate`
+(gust records, seeds) and :mod:`~flightval.turbulence.discrete` (the MIL-F-8785C discrete
+1-cosine gust). Every public name is importable from here.
 """
 
 from __future__ import annotations
 
+from flightval.turbulence.discrete import (
+    DiscreteGust,
+    DiscreteGustShape,
+    add_gust,
+    discrete_gust_history,
+)
 from flightval.turbulence.filters import (
     NOISE_INTENSITY,
     DrydenFilter,
@@ -74,11 +81,15 @@ __all__ = [
     "POE_PROBABILITIES",
     "POE_SIGMA_FPS",
     "W20_KT",
+    "DiscreteGust",
+    "DiscreteGustShape",
     "DrydenFilter",
     "DrydenParameters",
     "GustHistory",
+    "add_gust",
     "as_seed_sequence",
     "child_seed",
+    "discrete_gust_history",
     "dryden_filter",
     "dryden_parameters",
     "generate_gusts",

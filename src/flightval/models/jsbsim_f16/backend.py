@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +55,9 @@ class JSBSimF16:
     dt_s : integration step [s]
     session : the session owning the patched aircraft folder every FDM of this model is loaded
         from (None: a private session owned by this model, its folder removed with the model)
+    parameters : dispersed model parameters by name (``flightval.models.parameters``); JSBSim
+        takes ``mass`` and ``xcg_shift`` (``flightval.models.jsbsim_f16.parameters``), applied
+        to every FDM before its trim; None or empty: the nominal aircraft
     """
 
     name = "jsbsim"
@@ -64,6 +68,7 @@ class JSBSimF16:
         dt_s: float = 1.0 / 120.0,
         *,
         session: ModelSession | None = None,
+        parameters: Mapping[str, float] | None = None,
     ) -> None:
         self.aircraft = "f16"
         if Path(str(aircraft)).name != "f16":
@@ -72,6 +77,7 @@ class JSBSimF16:
         self._session = ModelSession() if session is None else session
         self.fdm = new_fdm(self.dt_s, aircraft, session=self._session)
         self._last_condition: FlightCondition | None = None
+        self.parameters = dict(parameters or {})
 
     # ---- trim
     def _set_condition(self, fdm: jsbsim.FGFDMExec, c: FlightCondition) -> int:
@@ -120,6 +126,10 @@ class JSBSimF16:
         if fdm is self.fdm:
             self._last_condition = c
         with quiet_stdout():
+            if self.parameters:
+                from flightval.models.jsbsim_f16.parameters import apply_parameters
+
+                apply_parameters(fdm, self.parameters)
             mode = self._set_condition(fdm, c)
             try:
                 fdm.do_trim(1 if mode == 5 else mode)
