@@ -5,6 +5,12 @@ completes, ``flightval.simulate.montecarlo.read_records``); results.json keeps t
 statistics per point, model and metric with the probability of exceeding each limit
 (:func:`monte_carlo_limits`), the departures and failures, the worst runs and the path of the
 records file. Each run's log is ``simulation.monte_carlo_log`` ('summary' by default).
+
+With ``[uncertainty]`` dispersions every run carries its own parameter sample (drawn from its
+seed, ``flightval.simulate.mc_records.case_parameters``), the delay line is sized for the
+box's longest delay once per sweep (``sweep_config``), and results.json's
+``monte_carlo.robustness`` puts the linear parameter-box verdict of each design and point
+beside the nonlinear runs over the same dispersions (``flightval.pipeline.robustness``).
 """
 
 from __future__ import annotations
@@ -31,7 +37,13 @@ if TYPE_CHECKING:
     from flightval.simulate.mc_records import MonteCarloCase
     from flightval.simulate.mc_statistics import MetricLimit, MonteCarloStatistics
 
-__all__ = ["RECORDS_FILE", "monte_carlo", "monte_carlo_cases", "monte_carlo_limits"]
+__all__ = [
+    "RECORDS_FILE",
+    "monte_carlo",
+    "monte_carlo_cases",
+    "monte_carlo_limits",
+    "scenario_dispersions",
+]
 
 #: The records file of a run's Monte Carlo runs, in its run folder.
 RECORDS_FILE = "monte_carlo/records.jsonl"
@@ -55,14 +67,16 @@ def monte_carlo_cases(
     controller flown (the ``ControllerSchedule`` of ``simulate_stage._sim_schedule`` when the
     scenario flies a schedule, else the point's controller), the same settings (controller
     rate, sensor noise), gust parameters and commands; only the seed differs
-    (``child_seed(1000 + point index, k)``). Each writes its log as
-    ``simulation.monte_carlo_log`` says ('none': no log); the cases of a point and model share
-    one set of log metadata records but the "run" record.
+    (``child_seed(1000 + point index, k)``), and with ``[uncertainty]`` the parameter sample
+    drawn from it (``case_parameters``; the settings' delay line sized by ``sweep_config``).
+    Each writes its log as ``simulation.monte_carlo_log`` says ('none': no log); the cases of
+    a point and model share one set of log metadata records but the "run" record.
     """
     from flightval.flightlog import log_file_name, run_metadata
-    from flightval.simulate.mc_records import MonteCarloCase
+    from flightval.simulate.mc_records import MonteCarloCase, case_parameters, sweep_config
     from flightval.turbulence import child_seed
 
+    disp, coverage = scenario_dispersions(sc)
     sim = sc.config.simulation
     n = sim.monte_carlo_runs
     log = sim.monte_carlo_log
@@ -77,7 +91,7 @@ def monte_carlo_cases(
         schedule = _sim_schedule(sc, points, designs, pi)
         flown = schedule if schedule is not None else ctrl
         commands = tuple(commands_all)
-        cfg = sim_config(sc, ctrl.measurements)
+        cfg = sweep_config(sim_config(sc, ctrl.measurements), disp, coverage)
         params = gust_parameters(sim, p.condition.alt_ft)
         for model_name in sim.models:
             trim = p.trims.get(model_name)
@@ -85,6 +99,7 @@ def monte_carlo_cases(
                 continue
             shared = log_metadata(sc, p, model_name, "mc0", cfg.dt_s, ctrl, checks)
             for k in range(n):
+                seed = child_seed(1000 + pi, k)
                 name = log_file_name(sc.name, f"{p.label}-montecarlo", model_name, k)
                 meta = dict(shared)
                 meta["run"] = run_metadata(
@@ -95,7 +110,7 @@ def monte_carlo_cases(
                         f"{p.label}-{model_name}-mc{k}",
                         p.condition,
                         flown,
-                        child_seed(1000 + pi, k),
+                        seed,
                         model=model_name,
                         turbulence=params,
                         commands=commands,
@@ -108,9 +123,21 @@ def monte_carlo_cases(
                         aircraft=str(sc.config.aircraft.name),
                         point=p.label,
                         log_mode="full" if log == "full" else "summary",
+                        parameters=case_parameters(disp, seed, coverage),
                     )
                 )
     return cases
+
+
+def scenario_dispersions(sc: Scenario) -> tuple[tuple[Any, ...], float]:
+    """(the ``[uncertainty]`` dispersions, ``coverage_sigma`` [σ]); no dispersions without
+    the section's parameters."""
+    unc = getattr(sc.config, "uncertainty", None)
+    if unc is None or not getattr(unc, "parameter", ()):
+        return (), 3.0
+    from flightval.uncertainty.dispersions import dispersions
+
+    return dispersions(unc), float(unc.coverage_sigma)
 
 
 def monte_carlo_limits(sc: Scenario) -> list[MetricLimit]:
@@ -224,6 +251,7 @@ def monte_carlo(
         return MonteCarloStage()
     cases = monte_carlo_cases(sc, points, designs, checks, run_dir)
     prog.say(f"Monte Carlo: {len(cases)} runs on {workers} worker(s)")
+    limits = monte_carlo_limits(sc)
     res = run_monte_carlo(
         cases,
         workers=workers,
@@ -231,7 +259,15 @@ def monte_carlo(
         progress=prog.enabled,
         session=session,
         records_path=run_dir / RECORDS_FILE,
-        limits=monte_carlo_limits(sc),
+        limits=limits,
         keep_records=False,
     )
-    return MonteCarloStage(res.to_dict(), tuple(_failure_lines(res.statistics)))
+    summary = res.to_dict()
+    disp, coverage = scenario_dispersions(sc)
+    if disp:  # linear parameter box beside the nonlinear runs of the same dispersions
+        from flightval.pipeline.robustness import robustness
+
+        summary["robustness"] = robustness(
+            checks, res.records_path, limits, [d.name for d in disp], coverage
+        )
+    return MonteCarloStage(summary, tuple(_failure_lines(res.statistics)))

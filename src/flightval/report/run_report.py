@@ -19,6 +19,7 @@ from flightval.report.document import (
     ReportTable,
     text_table,
 )
+from flightval.report.run_sections import monte_carlo_groups, point_simulations
 from flightval.report.run_tables import (
     _VERDICT_HEADERS,
     DEG,
@@ -32,6 +33,7 @@ from flightval.report.run_tables import (
     monte_carlo_table,
     point_anchor,
     requirement_tables,
+    robustness_table,
     summary_tables,
 )
 from flightval.requirements.verdict import RequirementVerdict
@@ -147,6 +149,11 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
         )
     if result.monte_carlo:
         mc = result.monte_carlo
+        rob = mc.get("robustness") or {}
+        statements = tuple(
+            f"{r['point']}, {r['design']}, {r['model']}: {r['statement']}"
+            for r in rob.get("rows", ())
+        )
         sections.append(
             ReportSection(
                 "Monte Carlo",
@@ -155,10 +162,14 @@ def build_report(sc: Scenario, result: RunResult) -> Report:
                     f"{mc.get('n_departed', 0)} departed, {mc['runs_per_s']:.2f} runs/s "
                     f"on {mc['workers']} worker(s) ({mc['executor']}); records: "
                     f"{mc.get('records_path')}",
+                    *statements,
                 ),
-                tables=tuple(t for t in (monte_carlo_table(mc),) if t is not None),
+                tables=tuple(
+                    t for t in (robustness_table(mc), monte_carlo_table(mc)) if t is not None
+                ),
                 collapsible=True,
                 open=True,
+                subsections=monte_carlo_groups(result, mc),
             )
         )
     sections += [
@@ -232,7 +243,7 @@ def _point_sections(result: RunResult) -> list[ReportSection]:
             )
         sims = [s for s in result.simulations if s.point == p.label]
         if sims:
-            subs.append(_point_simulations(result, p.label, sims))
+            subs.append(point_simulations(result, p.label, sims))
         checked = {c.design for c in result.checks if c.point == p.label}
         no_design = [v for v in here if v.design not in checked]
         tables = [
@@ -265,52 +276,6 @@ def _point_sections(result: RunResult) -> list[ReportSection]:
             )
         )
     return out
-
-
-def _point_simulations(result: RunResult, label: str, sims: list) -> ReportSection:
-    """The nonlinear runs at one point: the calm-air command response of each model beside its
-    linear prediction, the gusty runs beside the linear ±RMS band (one compact figure,
-    ``report.figures.plot_point_responses``), links to the logs (gusty and calm-air runs)."""
-    from flightval.flightlog import read_log
-    from flightval.report.figures import plot_point_responses, predicted_rms_by_model
-
-    calm_paths = list(
-        dict.fromkeys(
-            s.command_response["log"]
-            for s in sims
-            if s.command_response and s.command_response.get("log")
-        )
-    )
-    gusty = [read_log(s.log_path) for s in sims if s.log_path and Path(s.log_path).exists()]
-    calm = [read_log(p) for p in calm_paths if Path(p).exists()]
-    models = ", ".join(dict.fromkeys(s.model for s in sims))
-    fig = plot_point_responses(
-        calm,
-        gusty,
-        predicted_rms_by_model(sims),
-        result.run_dir / "figures" / f"responses_{point_anchor(label)}.png",
-        f"{label}: nonlinear runs ({models}) and linear predictions",
-    )
-    links = [_log_link(result, s.log_path) for s in sims if s.log_path]
-    links += [_log_link(result, p) for p in calm_paths]
-    paragraphs = [
-        f"{s.model} seed {s.seed}: linear predicted RMS {_fmt(s.linear_rms.get('predicted_rms'))}, "
-        f"nonlinear measured {_fmt(s.linear_rms.get('measured_rms'))}"
-        for s in sims
-        if s.linear_rms and "predicted_rms" in s.linear_rms
-    ]
-    return ReportSection(
-        f"Nonlinear simulation ({models})",
-        (
-            "Left: calm-air command response of each model (solid) and its linear prediction "
-            "(dotted). Right: the gusty runs over the linear prediction ± the predicted gust "
-            "RMS. MCAP logs (open in Foxglove; `flightval replay` overlays them in full):",
-            *paragraphs,
-        ),
-        figures=(fig,),
-        links=tuple(links),
-        collapsible=True,
-    )
 
 
 def _pair_table(s: dict) -> ReportTable:
@@ -464,12 +429,6 @@ def flown_paths(result: RunResult, model: str) -> list[tuple[str, list[float], l
         if s.model == model and path:
             out.append((f"{s.point} seed {s.seed}", list(path["vt_fps"]), list(path["alt_ft"])))
     return out
-
-
-def _fmt(d: dict | None) -> str:
-    if not d:
-        return MISSING
-    return ", ".join(f"{k} {_num(v, 3) or MISSING}" for k, v in d.items())
 
 
 def terminal_summary(result: RunResult) -> str:

@@ -407,5 +407,45 @@ def monte_carlo_table(mc: dict) -> ReportTable | None:
     )
 
 
+def robustness_table(mc: dict) -> ReportTable | None:
+    """Linear vs nonlinear over the same parameter dispersions (results.json's
+    ``monte_carlo.robustness``): per point, design and model the parameter-box bound at
+    scale 1 (first order / exact), the largest covered scale, the nonlinear runs beyond an
+    α/nz limit or departed with P and its 95 % interval, the worst run and the agreement;
+    None without dispersions."""
+    rob = mc.get("robustness") or {}
+    rows: list[tuple[Any, ...]] = []
+
+    def met(v: bool | None) -> str | None:
+        return None if v is None else ("met" if v else "not met")
+
+    for r in rob.get("rows", ()):
+        lin, nl = r.get("linear") or {}, r["nonlinear"]
+        w = nl.get("worst") or {}
+        worst = None
+        if w:
+            value = w.get("value")
+            worst = f"{w['limit']} = {value:.4g}" if value is not None else f"{w['limit']}: —"
+            worst += f" ({w['case_id']})"
+        rows.append(
+            (r["point"], r["design"], r["model"],
+             f"{met(lin.get('first_order_met'))} / {met(lin.get('exact_met'))}" if lin else None,
+             lin.get("scale"), f"{nl['k_beyond']} of {nl['n_ok']}", nl["p_beyond"],
+             _interval(nl["ci95"]), worst, r["agreement"])
+        )  # fmt: skip
+    if not rows:
+        return None
+    names = ", ".join(rob.get("dispersions", ()))
+    return ReportTable(
+        ("point", "design", "model", "bound (1st order / exact)", "covered scale",
+         "runs beyond a limit", "P", "95 % CI", "worst run", "agreement"),
+        tuple(rows),
+        caption=f"Linear parameter box vs nonlinear Monte Carlo over the same dispersions "
+        f"({names}; Gaussian box {rob.get('coverage_sigma', 3.0):g} σ): a run counts when it "
+        "departed or crossed an α or nz limit; the bound is sufficient for robust stability "
+        "of the linearised loop, not necessary",
+    )  # fmt: skip
+
+
 def _interval(ci: list | tuple) -> str:
     return f"[{ci[0]:.3g}, {ci[1]:.3g}]"

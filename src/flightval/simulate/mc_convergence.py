@@ -56,9 +56,7 @@ def running_mean(values: np.ndarray) -> dict[str, list] | None:
     finite = np.isfinite(x)
     total = np.cumsum(np.where(finite, x, 0.0))
     count = np.cumsum(finite)
-    mean = [
-        float(total[n - 1] / count[n - 1]) if count[n - 1] else None for n in ns.tolist()
-    ]
+    mean = [float(total[n - 1] / count[n - 1]) if count[n - 1] else None for n in ns.tolist()]
     return {"n": ns.tolist(), "mean": mean}
 
 

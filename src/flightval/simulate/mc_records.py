@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal
 
+import numpy as np
+
 from flightval.design.controller import LinearController
 from flightval.models.protocol import AircraftModel
 from flightval.schedule.flown import ControllerSchedule
@@ -136,7 +138,8 @@ class MonteCarloRecord:
     parameters_not_applied : the sampled parameters the model flown does not take (JSBSim:
         every CasADi parameter but ``mass`` and ``xcg_shift``)
     trim_point : the trim the run started from: ``alpha_deg`` [deg], ``elevator_deg``
-        [deg], ``throttle`` [-] (ok runs; the dispersed aircraft's own trim)
+        [deg], ``throttle`` [-] (ok runs; in the JSON form of dispersed runs only: the
+        dispersed aircraft's own trim)
     """
 
     case_id: str
@@ -188,9 +191,11 @@ class MonteCarloRecord:
             "condition": self.condition,
             "overrides": self.overrides,
         }
-        if self.parameters:  # compact: name -> value
+        if self.parameters:  # compact: name -> value, and the dispersed aircraft's trim
             out["parameters"] = dict(self.parameters)
             out["parameters_not_applied"] = list(self.parameters_not_applied)
+            if self.ok:
+                out["trim_point"] = self.trim_point
         if self.ok:
             out.update(
                 seed_spawn_key=list(self.seed_spawn_key),
@@ -201,7 +206,6 @@ class MonteCarloRecord:
                 max_abs_surface_deg=self.max_abs_surface_deg,
                 final_state=self.final_state,
                 metrics=self.metrics,
-                trim_point=self.trim_point,
                 wall_time_s=self.wall_time_s,
                 log_path=self.log_path,  # None: no log (simulation.monte_carlo_log = "none")
             )
@@ -325,7 +329,9 @@ PARAMETER_SEED_CHILD: int = 2
 
 
 def case_parameters(
-    dispersions: Sequence[Dispersion], seed: object, coverage_sigma: float = 3.0
+    dispersions: Sequence[Dispersion],
+    seed: int | np.random.SeedSequence | None,
+    coverage_sigma: float = 3.0,
 ) -> dict[str, float]:
     """The parameter sample of a case: ``sample_parameters`` from the case seed's child
     :data:`PARAMETER_SEED_CHILD` (computed, the seed is not changed), so the sample depends
@@ -347,7 +353,9 @@ def case_parameters(
     from flightval.uncertainty.sampling import sample_parameters
 
     return sample_parameters(
-        dispersions, child_seed(seed, PARAMETER_SEED_CHILD), coverage_sigma  # type: ignore[arg-type]
+        dispersions,
+        child_seed(seed, PARAMETER_SEED_CHILD),
+        coverage_sigma,
     )
 
 

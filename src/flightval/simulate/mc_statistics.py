@@ -242,6 +242,9 @@ class GroupStatistics:
     failed : the first failed cases by case index: case_id, index, error
     metrics : one summary per metric
     limits : one exceedance per limit whose metric the records carry
+    dispersions : the parameter samples the runs flew: ``applied`` (any run dispersed),
+        ``n_runs`` (runs with a sample), ``parameters`` (the names sampled, in first-seen
+        order), ``not_applied`` (names the group's model did not take, e.g. JSBSim's)
     """
 
     point: str
@@ -255,6 +258,7 @@ class GroupStatistics:
     failed: tuple[dict[str, Any], ...] = ()
     metrics: tuple[MetricSummary, ...] = ()
     limits: tuple[LimitExceedance, ...] = ()
+    dispersions: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         by_metric: dict[str, list] = {}
@@ -272,6 +276,7 @@ class GroupStatistics:
             "departure_causes": dict(self.departure_causes),
             "departures": list(self.departures),
             "failed": list(self.failed),
+            "dispersions": dict(self.dispersions),
             "metrics": {
                 m.metric: {**m.__dict__, "limits": by_metric.get(m.metric, [])}
                 for m in self.metrics
@@ -345,6 +350,9 @@ class _Group:
             lim: [] for lim in limits
         }
         self.n_keep = n_keep
+        self.n_dispersed = 0
+        self.sampled: dict[str, None] = {}  # ordered sets of names
+        self.not_applied: dict[str, None] = {}
 
 
 def _keep_first(heap: list, item: tuple, size: int) -> None:
@@ -390,6 +398,11 @@ class StatisticsAccumulator:
         g = self._groups.get(key)
         if g is None:
             g = self._groups[key] = _Group(self.limits, self.n_worst)
+        sample = getattr(record, "parameters", None)  # records read back may lack it
+        if sample:
+            g.n_dispersed += 1
+            g.sampled.update(dict.fromkeys(sample))
+            g.not_applied.update(dict.fromkeys(getattr(record, "parameters_not_applied", ())))
         if not record.ok:
             g.n_failed += 1
             _keep_first(g.failed, (-index, index, record.case_id, record.error), self.max_listed)
@@ -464,6 +477,12 @@ class StatisticsAccumulator:
             ),
             metrics=tuple(metrics),
             limits=tuple(limits),
+            dispersions={
+                "applied": g.n_dispersed > 0,
+                "n_runs": g.n_dispersed,
+                "parameters": list(g.sampled),
+                "not_applied": list(g.not_applied),
+            },
         )
 
 

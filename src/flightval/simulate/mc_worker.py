@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -67,6 +68,41 @@ def _case_trim(session: ModelSession, case: MonteCarloCase, model: AircraftModel
         if case.trim is not None
         else _trim(session, model, case.overrides, case.condition)
     )
+
+
+def _fmt_parameters(values: Mapping[str, float]) -> str:
+    return ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
+
+
+def _dispersed_trim(
+    case: MonteCarloCase, model: CasadiF16, nominal: TrimResult, p: np.ndarray | None
+) -> TrimResult:
+    """The trim of the case's dispersed aircraft (``model.trim(condition, p=p)``, warm-started
+    from the nominal trim the case carries); ``nominal`` itself when ``p`` is None.
+
+    Raises
+    ------
+    RuntimeError
+        When the dispersed aircraft cannot be trimmed (the case fails, with its sample).
+    """
+    if p is None:
+        return nominal
+    trim = model.trim(case.condition, warm_start=nominal, p=p)
+    if not trim.converged:
+        raise RuntimeError(
+            f"trim of the dispersed aircraft ({_fmt_parameters(case.parameters)}) did not "
+            f"converge: {trim.message}"
+        )
+    return trim
+
+
+def _trim_point(trim: TrimResult) -> dict[str, float]:
+    """The record's summary of a run's start trim: α [deg], elevator [deg], throttle [-]."""
+    return {
+        "alpha_deg": math.degrees(float(trim.x[1])),
+        "elevator_deg": float(trim.u[1]),
+        "throttle": float(trim.u[0]),
+    }
 
 
 def _controller(
@@ -181,9 +217,15 @@ def _tracked(case: MonteCarloCase, res: SimResult) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _summary(res: SimResult, case: MonteCarloCase, log_path: str | None) -> MonteCarloRecord:
+def _summary(
+    res: SimResult,
+    case: MonteCarloCase,
+    log_path: str | None,
+    trim: TrimResult | None = None,
+    not_applied: tuple[str, ...] = (),
+) -> MonteCarloRecord:
     """The record of a finished run (the fields ``SimResult.to_dict`` has, without its
-    events and info)."""
+    events and info), with the case's parameter sample and the trim it started from."""
     from flightval.conventions import STATE_NAMES
 
     cfg: SimConfig = case.config
@@ -210,6 +252,9 @@ def _summary(res: SimResult, case: MonteCarloCase, log_path: str | None) -> Mont
         log_path=log_path,
         point=case.group,
         metrics=run_metrics(res, _tracked(case, res), cfg.actuators, cfg.duration_s),
+        parameters=dict(case.parameters),
+        parameters_not_applied=not_applied,
+        trim_point=None if trim is None else _trim_point(trim),
     )
 
 
@@ -222,19 +267,24 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
     if session is None:
         with ModelSession() as private:
             return run_case(case, session=private)
+    from flightval.simulate.config import with_simulation_parameters
     from flightval.simulate.runner import simulate_casadi, simulate_jsbsim
+    from flightval.uncertainty.sampling import split_parameters
 
     try:
-        cfg = case.config
+        p, sim_values = split_parameters(case.parameters)
+        cfg = with_simulation_parameters(case.config, sim_values) if sim_values else case.config
         cond = case.condition
         gust = _gust(session, case)
         res: SimResult
+        not_applied: tuple[str, ...] = ()
         if case.model == "casadi":
             model = _casadi_model(session, case)
-            trim = _case_trim(session, case, model)
-            if not trim.converged:
-                raise RuntimeError(f"trim did not converge: {trim.message}")
-            ctrl = _controller(case, model, trim)
+            nominal = _case_trim(session, case, model)
+            if not nominal.converged:
+                raise RuntimeError(f"trim did not converge: {nominal.message}")
+            ctrl = _controller(case, model, nominal)  # designed on the nominal aircraft
+            trim = _dispersed_trim(case, model, nominal, p)
             res = simulate_casadi(
                 model,
                 trim,
@@ -244,12 +294,25 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
                 gust=gust,
                 seed=case.seed,
                 session=session,
+                p=p,
             )
         elif case.model == "jsbsim":
             if case.overrides:
                 raise ValueError("constant overrides apply to the CasADi model only")
-            jsb = _jsbsim_model(session, case)
-            trim = _case_trim(session, case, jsb)
+            from flightval.models.jsbsim_f16.parameters import APPLIED
+
+            applied = {k: v for k, v in case.parameters.items() if k in APPLIED}
+            not_applied = tuple(k for k in case.parameters if k not in APPLIED and k not in
+                                sim_values)  # fmt: skip
+            if applied:  # a fresh model whose every FDM takes the sample (5 ms per FDM)
+                from flightval.models.jsbsim_f16 import JSBSimF16
+
+                jsb = JSBSimF16(dt_s=case.config.jsbsim_step_s, session=session,
+                                parameters=applied)  # fmt: skip
+                trim = jsb.trim(cond)
+            else:
+                jsb = _jsbsim_model(session, case)
+                trim = _case_trim(session, case, jsb)
             if not trim.converged:
                 raise RuntimeError(f"JSBSim trim did not converge: {trim.message}")
             given = case.controller
@@ -283,7 +346,8 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
                 metadata=case.log_metadata,
                 mode=case.log_mode,
             )
-        return _summary(res, case, None if case.log_path is None else str(case.log_path))
+        log = None if case.log_path is None else str(case.log_path)
+        return _summary(res, case, log, trim, not_applied)
     except Exception as exc:  # a single failed run must not lose the sweep
         return MonteCarloRecord.failed(
             case, f"{type(exc).__name__}: {exc}", traceback.format_exc(limit=3)

@@ -12,10 +12,10 @@ Uncertain model parameters (:func:`parameter_dimensions`): each parameter disper
 ``[uncertainty]`` (``flightval.models.parameters``) is a dimension ``param:<name>`` (block
 'parameter') over its dispersion's box; the simulation-side ones (actuator bandwidth and
 delay, sensor bias and noise) act through ``with_simulation_parameters`` on the run settings
-(the delay line sized for the box's longest delay). They act on the whole case: the dispersed aircraft is
-trimmed (``CasadiF16.trim`` with ``p``), flown from that trim with the same ``p``
-(``WorstCaseProblem.fly``, one compiled loop for every case) and linearised there for the disk
-margins (``linearize`` with ``p``).
+(the delay line sized for the box's longest delay). They act on the whole case: the
+dispersed aircraft is trimmed (``CasadiF16.trim`` with ``p``), flown from that trim with the
+same ``p`` (``WorstCaseProblem.fly``, one compiled loop for every case) and linearised there
+for the disk margins (``linearize`` with ``p``).
 """
 
 from __future__ import annotations
