@@ -49,6 +49,7 @@ def synthetic_channels(n: int, seed: int = 0) -> dict[str, dict[str, np.ndarray]
     fields["/reference"] = ("q_rps", "nz_g")
     fields["/sensors/measured"] = ("alpha_rad", "q_rps", "nz_g")
     fields["/sensors/noise"] = ("alpha_rad", "q_rps", "nz_g")
+    fields["/prediction/linear"] = ("q_rps", "alpha_rad", "nz_g")
     out = {t: {f: rng.standard_normal(n) * 10.0 ** rng.integers(-8, 8) for f in fs}
            for t, fs in fields.items()}  # fmt: skip
     # values whose decimal text is long or extreme (v1 wrote JSON text) survive bit for bit

@@ -167,10 +167,15 @@ def test_worst_case_box_outside_the_envelope_is_refused_before_work(tmp_path):
 
 
 def test_uncertain_parameters_are_one_more_block_of_dimensions(tmp_path):
+    import re
+
     from flightval.scenario import load_scenario
     from flightval.worstcase.setup import search_space
 
     text = (ROOT / "scenarios" / "worst_case.toml").read_text()
+    # the bundled [uncertainty] section replaced by this test's own
+    text = re.sub(r"\n\[uncertainty\]\n.*?(?=\n\[worst_case\])", "\n", text, flags=re.S)
+    assert "[[uncertainty.parameter]]" not in text
     text += (
         '\n[[uncertainty.parameter]]\nname = "cm_static"\nhalf_width = 0.2\n'
         '\n[[uncertainty.parameter]]\nname = "mass"\ndistribution = "gaussian"\nsigma = 0.02\n'
@@ -180,10 +185,16 @@ def test_uncertain_parameters_are_one_more_block_of_dimensions(tmp_path):
     path.write_text(text)
     space = search_space(load_scenario(path))
     params = [d for d in space.dimensions if d.block == "parameter"]
-    # CasADi parameters only (the actuator bandwidth acts in the simulator), over their boxes
+    # CasADi and simulation-side parameters (the actuator bandwidth acts through the run
+    # settings, with_simulation_parameters), over their boxes
     assert [(d.name, d.lower, d.upper) for d in params] == [
         ("param:cm_static", pytest.approx(0.8), pytest.approx(1.2)),
         ("param:mass", pytest.approx(0.94), pytest.approx(1.06)),
+        ("param:actuator_bandwidth", pytest.approx(0.8), pytest.approx(1.2)),
     ]
     case = space.decode([(d.lower + d.upper) / 2 for d in space.dimensions])
-    assert case.parameters == {"cm_static": pytest.approx(1.0), "mass": pytest.approx(1.0)}
+    assert case.parameters == {
+        "cm_static": pytest.approx(1.0),
+        "mass": pytest.approx(1.0),
+        "actuator_bandwidth": pytest.approx(1.0),
+    }

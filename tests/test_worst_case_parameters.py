@@ -93,3 +93,27 @@ def test_mass_moves_the_nonlinear_alpha_margin_monotonically(mass_problem):
     np.testing.assert_array_equal(res_p.x, res_0.x)
     # one compiled loop for every case
     assert len([k for k in session._cached if k[0] == "casadi_loop"]) == 1
+
+
+def test_simulation_side_parameters_are_searched_through_the_run_settings(tmp_path):
+    """``actuator_delay_s`` dispersed: a dimension ``param:actuator_delay_s`` over its box,
+    applied by ``with_simulation_parameters`` (the delay line sized once for the box's
+    longest delay, so every case flies the one compiled loop); it leaves the linearisation
+    (and so the trim) alone and delays the surfaces."""
+    text = SCENARIO.replace(
+        "[worst_case]",
+        '[[uncertainty.parameter]]\nname = "actuator_delay_s"\nhalf_width = 0.03\n\n[worst_case]',
+    )
+    path = tmp_path / "wc_delay.toml"
+    path.write_text(text)
+    with ModelSession() as session:
+        problem = build_problem(load_scenario(path), session)
+        assert problem.space.names == ("param:mass", "param:actuator_delay_s")
+        assert problem.config.actuators.max_delay_s == pytest.approx(0.03)
+        calm, late = (problem.space.decode([1.0, d]) for d in (0.0, 0.03))
+        assert problem.case_config(late).command_delay_steps == 3
+        assert problem.parameter_vector(late) is not None  # the mass only
+        r0, r3 = problem.fly(calm, session), problem.fly(late, session)
+        np.testing.assert_array_equal(r0.x[0], r3.x[0])  # same trim
+        assert not np.allclose(r0.surfaces_deg, r3.surfaces_deg)
+        assert len([k for k in session._cached if k[0] == "casadi_loop"]) == 1

@@ -176,9 +176,9 @@ from flightval.flightlog.schema import TOPIC_GAINS as TOPIC_GAINS
 from flightval.flightlog.schema import TOPIC_GUST as TOPIC_GUST
 from flightval.flightlog.schema import TOPIC_MEASURED as TOPIC_MEASURED
 from flightval.flightlog.schema import TOPIC_NOISE as TOPIC_NOISE
-from flightval.flightlog.schema import TOPIC_PREDICTION as TOPIC_PREDICTION
 from flightval.flightlog.schema import TOPIC_OUTPUTS as TOPIC_OUTPUTS
 from flightval.flightlog.schema import TOPIC_POSE as TOPIC_POSE
+from flightval.flightlog.schema import TOPIC_PREDICTION as TOPIC_PREDICTION
 from flightval.flightlog.schema import TOPIC_REFERENCE as TOPIC_REFERENCE
 from flightval.flightlog.schema import TOPIC_STATE as TOPIC_STATE
 from flightval.flightlog.schema import TOPIC_SURFACE as TOPIC_SURFACE

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -102,7 +103,10 @@ class RunLogWriter:
             lat, lon, alt = (float(v) for v in geodetic_origin)
             self.geodetic_origin = (lat, lon, alt)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream: BinaryIO = self.path.open("wb")
+        # Written as NAME.part until its header and metadata are on disk, then renamed: a
+        # process killed while it opens a log leaves no .mcap file that is not an MCAP file.
+        self._partial = self.path.with_name(self.path.name + ".part")
+        self._stream: BinaryIO = self._partial.open("wb")
         self._file = McapFileWriter(self._stream, library=f"flightval {__version__}")
         self._topics: dict[str, _Topic] = {}
         self._extra: dict[str, int] = {}  # pose, fix, events channels
@@ -130,8 +134,10 @@ class RunLogWriter:
             for name, record in (metadata or {}).items():
                 self.add_metadata(name, record)
             self._file.flush()
+            os.replace(self._partial, self.path)
         except BaseException:
             self.close()
+            self._partial.unlink(missing_ok=True)
             raise
 
     # context manager --------------------------------------------------------------------------

@@ -237,7 +237,10 @@ class MonteCarloStage:
     ``workers``, ``records_path`` (the records, one JSON line per run,
     ``flightval.simulate.montecarlo.read_records``), ``statistics`` (per point and model: per
     metric n, mean, std, p5, p50, p95, p99 and the probability of exceeding each limit with
-    its 95 % Clopper-Pearson interval; departures, failed runs) and ``worst_cases``.
+    its 95 % Clopper-Pearson interval; departures, failed runs; per group the
+    ``dispersions`` applied) and ``worst_cases``; with ``[uncertainty]`` dispersions also
+    ``robustness`` (``flightval.pipeline.robustness``: the linear parameter box beside the
+    nonlinear runs, per point, design and model, with the agreement statement).
     """
 
     summary: dict | None = None

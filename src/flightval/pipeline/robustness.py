@@ -12,7 +12,11 @@ The two answer different questions, and the statement says which way they differ
 bound is a sufficient condition for robust stability of the linearised loop over the box
 (conservative: "not covered" does not mean the aircraft departs), the nonlinear runs sample the
 box with the scenario's gusts and commands, so they can exceed a limit without any loss of
-stability, and can only bound the probability of an exceedance, never exclude one.
+stability, and can only bound the probability of an exceedance, never exclude one. The
+nonlinear runs fly every design of the point together (the controller the deterministic runs
+fly), so the designs of one point share their nonlinear numbers; the linear box holds the
+CasADi parameters only (the simulation-side ones, e.g. ``actuator_delay_s``, are sampled by
+the runs and named in the statement as outside the box).
 """
 
 from __future__ import annotations
@@ -38,7 +42,8 @@ def linear_summary(verdicts: Iterable[Any]) -> dict[str, Any] | None:
         ``segment_exact_met``, ``scale_first_order``, ``scale_exact`` [-] (largest joint
         scale of the box covered), ``scale`` (the exact one when checked, else first order),
         ``covered`` (``scale`` ≥ 1), ``parameters`` (the CasADi parameters of the box); None
-        when the design has no parameter-box verdict.
+        when the design has no parameter-box verdict. :func:`robustness` adds
+        ``not_in_box``, the dispersed parameters the box does not hold.
     """
     by = {v.name: v for v in verdicts if v.name.startswith("parameter_box_")}
     if not by:
@@ -153,6 +158,8 @@ def agreement(linear: Mapping[str, Any] | None, nl: Mapping[str, Any]) -> tuple[
         return "nonlinear only", f"linear: no CasADi parameter in the box; {runs}"
     s = linear["scale"]
     scale = f"scale {s:.3g}" if s < 16.0 else f"scale ≥ {s:.3g}"
+    if linear.get("not_in_box"):
+        scale += f"; box without {', '.join(linear['not_in_box'])}"
     if linear["covered"]:
         head = f"linear says covered ({scale})"
         if k == 0:
@@ -208,6 +215,8 @@ def robustness(
     seen_points = set()
     for c in checks:
         lin = linear_summary(c.verdicts)
+        if lin is not None and lin["parameters"]:
+            lin["not_in_box"] = [n for n in dispersed if n not in lin["parameters"]]
         for (point, model), out in nl.items():
             if point != c.point or (lin is None and point in seen_points):
                 continue

@@ -184,8 +184,9 @@ def plot_disk_margins(
     Each curve is the symmetric disk margin α(ω) (:func:`disk_margin_curve`) drawn as its gain
     margin 20 log₁₀((2 + α)/(2 - α)) [dB] (Seiler, Packard & Gahinet 2020, eq. 4), blue at the
     plant input, red at the output: the loop-independent bound of the first two curves (the
-    first model) solid with their full-complex companions dotted, further models dashed. The band below the required disk
-    (MIL-F-9490D ±6 dB as α = 2/3 by default, the scenario's ``disk_margin_alpha``) is shaded;
+    first model) solid with their full-complex companions dotted, further models dashed. The
+    band below the required disk (MIL-F-9490D ±6 dB as α = 2/3 by default, the scenario's
+    ``disk_margin_alpha``) is shaded;
     a curve entering it at some ω means a perturbation of that size destabilises the loop there.
 
     Parameters
