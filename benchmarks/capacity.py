@@ -109,7 +109,7 @@ class Capacity:
         )
 
 
-def capacity(target: str | None = None, n: int = 2, repeat: int = 1) -> Capacity:
+def capacity(target: str | None = None, n: int = 2, repeat: int = 3) -> Capacity:
     """:class:`Capacity` of ``target`` ('module:function', default :func:`numpy_casadi_work`)
     with ``n`` processes (the best of ``repeat`` measurements of each)."""
     target = target or DEFAULT_TARGET

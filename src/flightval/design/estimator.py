@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from flightval.lti import LinearSystem
 
@@ -89,5 +88,7 @@ class Estimator:
         """The estimator as sampled software: exact zero-order-hold (Ad, Bd, Cd, Dd) at step
         ``dt_s`` [s], x̂[k+1] = Ad x̂[k] + Bd v[k], ŷ[k] = Cd x̂[k] + Dd v[k]."""
         s = self.system
+        import scipy.signal
+
         ad, bd, cd, dd, _ = scipy.signal.cont2discrete((s.A, s.B, s.C, s.D), dt_s, method="zoh")
         return ad, bd, cd, dd

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from flightval.design.checks import describe_modes, uncontrollable_modes, unobservable_modes
 from flightval.errors import CheckFailed, InputError
@@ -105,6 +104,8 @@ def place_observer(A, C, poles) -> ObserverResult:
     if bad:
         raise CheckFailed(f"place_observer: (C, A) not observable; modes {describe_modes(bad)}")
     method = "KNV0" if np.all(np.isreal(poles)) else "YT"
+    import scipy.signal
+
     res = scipy.signal.place_poles(a.T, c.T, poles, method=method)
     ell = np.real(res.gain_matrix.T)
     return ObserverResult(L=ell, poles=np.linalg.eigvals(a - ell @ c), method=method)

@@ -486,9 +486,12 @@ def write_run_log(
 
     ``mode="summary"`` keeps metadata, events and attachments as given and, of the time
     histories, /aircraft/state and /aircraft/outputs at <= 10 Hz (every
-    ``ceil(0.1 s / dt_s)``-th sample), without pose or fix. Returns the path written. See
-    :class:`RunLogWriter` for the parameters.
+    ``ceil(0.1 s / dt_s)``-th sample), without pose or fix, and ends a chunk every
+    ``flush_every_s`` times that decimation (about as many samples per chunk as a full log).
+    Returns the path written. See :class:`RunLogWriter` for the parameters.
     """
+    if mode == "summary":
+        flush_every_s *= summary_decimation(float(dt_s))
     with RunLogWriter(
         path,
         dt_s=dt_s,
