@@ -111,3 +111,26 @@ def _check_magic(path: Path) -> None:
         head = f.read(len(MCAP_MAGIC))
     if head != MCAP_MAGIC:
         raise InputError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
+
+
+def check_writer_arguments(
+    dt_s: float, flush_every_s: float, mode: str, geodetic_origin: tuple | None
+) -> int:
+    """Check a log writer's arguments (InputError naming the bad one); the step in ns."""
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise InputError(f"dt_s = {dt_s!r}: the sample time must be a positive number [s]")
+    dt_ns = round(dt_s * 1e9)
+    if dt_ns < 1:
+        raise InputError(f"dt_s = {dt_s!r}: below 1 ns, the log time resolution")
+    if not (math.isfinite(flush_every_s) and flush_every_s > 0):
+        raise InputError(f"flush_every_s = {flush_every_s!r}: must be a positive number [s]")
+    if mode not in LOG_MODES:
+        raise InputError(f"log mode {mode!r}: allowed are {', '.join(LOG_MODES)}")
+    if geodetic_origin is not None and (
+        len(geodetic_origin) != 3 or not abs(float(geodetic_origin[0])) < 90.0
+    ):
+        raise InputError(
+            f"geodetic_origin = {geodetic_origin!r}: expected (lat_deg, lon_deg, alt_m) "
+            "with |lat_deg| < 90"
+        )
+    return dt_ns

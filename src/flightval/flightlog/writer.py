@@ -28,13 +28,13 @@ from flightval.flightlog.schema import (
     EVENT_LEVELS,
     LOG_FORMAT,
     LOG_META_NAME,
-    LOG_MODES,
     TOPIC_EVENTS,
     TOPIC_FIX,
     TOPIC_OUTPUTS,
     TOPIC_POSE,
     TOPIC_STATE,
     LogMode,
+    check_writer_arguments,
     summary_decimation,
 )
 from flightval.serialize import to_jsonable
@@ -76,22 +76,7 @@ class RunLogWriter:
         geodetic_origin: tuple[float, float, float] | None = None,
         mode: LogMode = "full",
     ) -> None:
-        if not (math.isfinite(dt_s) and dt_s > 0):
-            raise InputError(f"dt_s = {dt_s!r}: the sample time must be a positive number [s]")
-        self.dt_ns = round(dt_s * 1e9)
-        if self.dt_ns < 1:
-            raise InputError(f"dt_s = {dt_s!r}: below 1 ns, the log time resolution")
-        if not (math.isfinite(flush_every_s) and flush_every_s > 0):
-            raise InputError(f"flush_every_s = {flush_every_s!r}: must be a positive number [s]")
-        if mode not in LOG_MODES:
-            raise InputError(f"log mode {mode!r}: allowed are {', '.join(LOG_MODES)}")
-        if geodetic_origin is not None and (
-            len(geodetic_origin) != 3 or not abs(float(geodetic_origin[0])) < 90.0
-        ):
-            raise InputError(
-                f"geodetic_origin = {geodetic_origin!r}: expected (lat_deg, lon_deg, alt_m) "
-                "with |lat_deg| < 90"
-            )
+        self.dt_ns = check_writer_arguments(dt_s, flush_every_s, mode, geodetic_origin)
         self.path = Path(path)
         self.dt_s = float(dt_s)
         self.flush_every_s = float(flush_every_s)
