@@ -6,8 +6,10 @@ Times are the best of several repetitions: the ``simulate_casadi`` call (compila
 excluded), ``write_run_log`` of its channels and events with run metadata and a geodetic
 origin (all topics, /aircraft/pose and /aircraft/fix: format ``flightval-log/2``, ROS 2 CDR
 messages built with numpy, zstd chunks every 2 s), the same run as a "summary" log, and
-``read_log`` of the full log. The JSON (``flightval-log/1``) writer is not kept, so its cost is
-not measured here (it was ~107 ms for a 10 s run, 16x the simulation).
+``read_log`` of the full log. Baseline, in the same process: the same channels written the way
+``flightval-log/1`` did, one JSON message per topic and sample (a ``%``-template per channel)
+through the pure-Python ``mcap.writer.Writer`` with zstd chunks (pose and fix left out, so the
+baseline is favoured).
 
 Run: python benchmarks/bench_log.py
 (last line: RESULT log_over_sim=... read_over_sim=... kb_per_sim_s=...)
@@ -27,6 +29,38 @@ from flightval.simulate import SimConfig, make_gust, simulate_casadi
 from flightval.simulate.handmade import pitch_rate_pi
 
 ORIGIN = (37.0, -115.8, 1400.0)  # geodetic origin [deg, deg, m]: adds /aircraft/fix
+
+
+def json_per_message_log(path: Path, channels: dict, dt_ns: int) -> Path:
+    """The baseline: one JSON message per topic and sample through mcap's Python writer."""
+    import json
+
+    from mcap.writer import CompressionType, Writer
+
+    with path.open("wb") as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="bench baseline")
+        plan = []
+        for topic, fields in channels.items():
+            if not fields:
+                continue
+            names = list(fields)
+            schema = {"type": "object", "properties": {f: {"type": "number"} for f in names}}
+            sid = writer.register_schema(name=topic, encoding="jsonschema",
+                                         data=json.dumps(schema).encode())  # fmt: skip
+            cid = writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+            template = "{" + ",".join(f'"{f}":%r' for f in names) + "}"
+            plan.append(
+                (cid, template, list(zip(*(fields[f].tolist() for f in names), strict=True)))
+            )
+        n = len(plan[0][2])
+        for k in range(n):
+            t = k * dt_ns
+            for cid, template, rows in plan:
+                data = (template % rows[k]).encode()
+                writer.add_message(channel_id=cid, log_time=t, publish_time=t, data=data)
+        writer.finish()
+    return path
 
 
 def main() -> None:
@@ -67,6 +101,10 @@ def run(session: ModelSession, folder: Path) -> None:
     summary_s, _c, _ = best_of(lambda: write(summary, "summary"), 7)
     summary = write(summary, "summary")
     read_s, read_cpu, log = best_of(lambda: read_log(full), 7)
+    dt_ns = round(cfg.dt_s * 1e9)
+    base_s, _bc, _ = best_of(
+        lambda: json_per_message_log(folder / f"baseline{next(count)}.mcap", channels, dt_ns), 2
+    )
     assert log.topics["/aircraft/state"]["q_rps"].size == res.n
 
     size_kb = full.stat().st_size / 1e3
@@ -96,10 +134,14 @@ def run(session: ModelSession, folder: Path) -> None:
         f"on CPU time (less sensitive to other load): write {write_cpu / sim_cpu:.2f}x, "
         f"read {read_cpu / sim_cpu:.2f}x the simulation"
     )
-    print("v1 JSON writer: not kept (was ~16x the simulation)")
+    print(
+        f"baseline (JSON per message, mcap Python writer) wall {base_s * 1e3:7.1f} ms  "
+        f"{base_s / sim_s:5.2f}x the simulation; ours is {base_s / write_s:.1f}x faster"
+    )
     print(
         f"RESULT log_over_sim={write_s / sim_s:.2f} read_over_sim={read_s / sim_s:.2f} "
-        f"kb_per_sim_s={size_kb / DURATION_S:.1f}"
+        f"kb_per_sim_s={size_kb / DURATION_S:.1f} baseline_over_sim={base_s / sim_s:.1f} "
+        f"speedup={base_s / write_s:.1f}"
     )
 
 
