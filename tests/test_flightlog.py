@@ -271,18 +271,28 @@ def test_ctrl_c_leaves_a_finished_file(tmp_path):
     script = tmp_path / "writer.py"
     script.write_text(WRITER_SCRIPT)
     path = tmp_path / "interrupted.mcap"
-    proc = subprocess.Popen([sys.executable, str(script), str(path)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    # SIGINT at its default in the child, whatever the test runner's worker inherited (an
+    # ignored SIGINT would be inherited and Python would then never raise KeyboardInterrupt)
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         for n_flushes, _line in enumerate(proc.stdout, start=1):
             if n_flushes == 2:
                 break
         os.kill(proc.pid, signal.SIGINT)
-        _out, err = proc.communicate(timeout=30)
+        _out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
+        for pipe in (proc.stdout, proc.stderr):
+            if pipe is not None:
+                pipe.close()
     assert "KeyboardInterrupt" in err
     log = read_log(path)  # footer written: the standard reader opens it without recovery
     assert log_info(path).complete

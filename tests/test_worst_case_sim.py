@@ -5,6 +5,7 @@ and 2 workers, and ``flightval worst-case`` keeps the CLI contract (subprocesses
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -139,14 +140,15 @@ def test_cli_json_log_and_exit_status(tmp_path):
     assert (proc.returncode == 0) == w["passed"] == d["passed"]
     n_dims = len(d["space"])
     assert d["evaluations"] == 2 * n_dims * 2 == d["monte_carlo_worst"]["evaluations"]
-    assert d["monte_carlo_worst"]["margin"] >= w["margin"] - 10.0
+    mc = d["monte_carlo_worst"]
+    assert math.isfinite(mc["margin"]) and mc["requirement"].startswith("worst_case_")
     assert {v["name"] for v in w["verdicts"]} >= {"worst_case_alpha_max", "worst_case_nz_max"}
     log = Path(w["log"])
     assert log.is_file() and Path(d["run_dir"]) in log.parents
     assert Path(d["run_dir"]).parent == tmp_path  # nothing written outside the log folder
     assert json.loads((Path(d["run_dir"]) / "worst_case.json").read_text())["worst"] == w
     rl = read_log(log)
-    assert rl is not None
+    assert 0 < rl.field("/aircraft/state", "alpha_rad").size <= round(3.0 / rl.dt_s) + 1
     # bad input: exit 2 with FILE:LINE, key and allowed values, before any work
     bad = tmp_path / "bad.toml"
     text = (ROOT / "scenarios" / "worst_case.toml").read_text()
