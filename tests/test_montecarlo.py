@@ -81,7 +81,7 @@ def test_dask_local_cluster_gives_the_same_records(serial):
     import distributed
 
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0"
     ) as cluster:
         res = run_monte_carlo(_cases(), scheduler=cluster.scheduler_address, progress=False)
     assert res.executor.startswith("dask") and res.workers == 2
@@ -105,7 +105,7 @@ def test_dask_tcp_loopback_cluster_with_worker_processes():
 
     cases = make_cases([NOMINAL], pitch_rate_pi(), n_seeds=4, root_seed=3, config=CFG)
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0"
     ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         res = run_monte_carlo(cases, scheduler=cluster.scheduler_address, progress=False)

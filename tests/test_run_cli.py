@@ -271,7 +271,7 @@ def test_monte_carlo_on_a_dask_cluster_logs_every_run(tmp_path):
         "simulation.monte_carlo_log='full'",
     )
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=":0"
     ) as cluster:
         code, on_dask = run_json(
             SCENARIOS / "pitch_rate_cas.toml",

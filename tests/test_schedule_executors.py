@@ -87,7 +87,7 @@ def cluster():
 
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address=":0",
     ) as c:  # fmt: skip
         yield c
 
