@@ -30,6 +30,8 @@ from flightval.pipeline.common import (
 from flightval.pipeline.progress import RunProgress
 from flightval.pipeline.results import MonteCarloStage, PointRun
 from flightval.pipeline.simulate_stage import _sim_schedule, log_metadata
+from flightval.requirements.policy import apply_policy
+from flightval.requirements.verdict import RequirementVerdict, judge
 from flightval.scenario import Scenario
 from flightval.simulate.mc_statistics import metric_unit
 
@@ -270,4 +272,37 @@ def monte_carlo(
         summary["robustness"] = robustness(
             checks, res.records_path, limits, [d.name for d in disp], coverage
         )
-    return MonteCarloStage(summary, tuple(_failure_lines(res.statistics)))
+    verdicts = exceedance_verdicts(res.statistics, requirement_settings(sc))
+    return MonteCarloStage(summary, tuple(_failure_lines(res.statistics)), verdicts)
+
+
+def exceedance_verdicts(stats: Any, settings: Any) -> tuple[RequirementVerdict, ...]:
+    """With ``requirements.monte_carlo_p_exceed_max`` = P > 0, per point and model: the upper
+    end of the exact (Clopper–Pearson) 95 % interval of P(departure) and of P(beyond each
+    limit) at most P (``monte_carlo_departure``, ``monte_carlo_<limit>``). The upper bound is
+    judged, not the estimate k/n: the requirement is met only when the runs show, at 95 %
+    confidence, that the probability is below P (k = 0 needs n >= ln(0.025)/ln(1 - P) runs)."""
+    p_max = float(settings.monte_carlo_p_exceed_max)
+    if p_max <= 0.0:
+        return ()
+    src = "scenario [requirements].monte_carlo_p_exceed_max; Clopper-Pearson 95 % upper bound"
+    out = []
+    for g in stats.groups:
+        items = [("departure", "a departure", g.departure)]
+        for ex in g.limits:
+            lim = ex.limit
+            what = f"a run beyond {lim.metric} {lim.op} {lim.value:g} {lim.unit}"
+            items.append((lim.name, what, ex.exceed))
+        for name, what, prop in items:
+            v = judge(
+                f"monte_carlo_{name}",
+                prop.ci95[1],
+                p_max,
+                "<=",
+                "-",
+                f"P({what}): upper 95 % bound <= {p_max:g} ({prop.k} of {prop.n} runs)",
+                src,
+                details={"k": prop.k, "n": prop.n, "p": prop.p, "ci95": list(prop.ci95)},
+            )
+            out.append(apply_policy(v.at(point=g.point, model=g.model), settings))
+    return tuple(out)

@@ -245,3 +245,4 @@ class MonteCarloStage:
 
     summary: dict | None = None
     failures: tuple[str, ...] = ()
+    verdicts: tuple[RequirementVerdict, ...] = ()

@@ -61,12 +61,14 @@ def _collect_verdicts(
     fq: Sequence[PointFlyingQualities],
     sims: Sequence[SimRun],
     schedule_verdicts: Iterable[RequirementVerdict] = (),
+    monte_carlo_verdicts: Iterable[RequirementVerdict] = (),
 ) -> list[RequirementVerdict]:
     """Every requirement verdict of the run once, in the order of the chain."""
     seen: set[int] = set()
     out: list[RequirementVerdict] = []
     groups = [c.verdicts for c in checks] + [f.verdicts for f in fq]
     groups += [tuple(schedule_verdicts)] + [s.verdicts for s in sims]
+    groups += [tuple(monte_carlo_verdicts)]
     for group in groups:
         for v in group:
             if id(v) not in seen:
@@ -181,7 +183,7 @@ def run_scenario(
             failures += mc.failures
             timings["monte_carlo"] = time.perf_counter() - t0
         schedule_verdicts = scheduled.verdicts
-        verdicts = _collect_verdicts(checks, fq, sims, schedule_verdicts)
+        verdicts = _collect_verdicts(checks, fq, sims, schedule_verdicts, mc.verdicts)
         counted = (
             {id(v) for c in checks for v in c.failed}
             | {id(v) for f in fq for v in f.verdicts if v.fails_run}

@@ -44,6 +44,7 @@ class RequirementSettings:
     gust_rms_nz_max_g: float = 0.0
     surface_position_max_frac: float = 1.0
     surface_rate_max_frac: float = 1.0
+    monte_carlo_p_exceed_max: float = 0.0
     fail_on: tuple[str, ...] = ("bounds", "margins", "disk_margins", "fq_level", "schedule")
     judged_models: tuple[str, ...] = ("casadi",)
     model_form_required: bool = False
@@ -85,6 +86,7 @@ _GROUP_PREFIXES = (
     ("gust_response_", "gust_response"),
     ("schedule_", "schedule"),
     ("transition_", "transition"),
+    ("monte_carlo_", "monte_carlo"),
 )
 
 
@@ -103,7 +105,7 @@ def apply_policy(v: RequirementVerdict, settings: RequirementSettings) -> Requir
         fails = v.model in ("", *settings.judged_models)
     elif group == "model_form":
         fails = settings.model_form_required or "model_form" in settings.fail_on
-    elif group == "transition":  # limits of a nonlinear flight: judged on every model flown
+    elif group in ("transition", "monte_carlo"):  # nonlinear flights: every model flown
         fails = group in settings.fail_on
     else:
         fails = group in settings.fail_on and v.model in ("", *settings.judged_models)

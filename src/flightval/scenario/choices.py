@@ -25,6 +25,7 @@ RequirementGroup = Literal[
     "gust_response",
     "schedule",
     "transition",
+    "monte_carlo",
 ]
 #: Output whose gust error the attenuation bound limits (``bounds.gust_output``).
 GustOutput = Literal["q", "alpha", "theta", "nz", "beta", "phi", "p", "r"]

@@ -292,6 +292,15 @@ SCHEMA = Table(
                     max=1.0,
                     doc="gust-only run: peak surface rate at most [fraction of the rate limit]",
                 ),
+                "monte_carlo_p_exceed_max": Key(
+                    "float",
+                    default=0.0,
+                    min=0.0,
+                    max=1.0,
+                    doc="Monte Carlo, per point and model: the upper end of the exact 95 % "
+                    "interval of P(departure) and of P(beyond each limit) at most [-] "
+                    "(0: reported, not judged)",
+                ),
                 "fail_on": Key(
                     "list[str]",
                     default=["bounds", "margins", "disk_margins", "fq_level", "schedule"],

@@ -149,6 +149,8 @@ class RequirementsConfig:
     gust_rms_nz_max_g : gust-only RMS nz at most [g] (0: not judged)
     surface_position_max_frac : gust-only peak deflection at most [fraction of travel]
     surface_rate_max_frac : gust-only peak surface rate at most [fraction of the rate limit]
+    monte_carlo_p_exceed_max : Monte Carlo: upper 95 % bound of P(departure) and of P(beyond a
+        limit) at most [-] (0: not judged)
     fail_on : requirement groups whose failure fails the run
     judged_models : models whose linear-plant verdicts may fail the run
     """
@@ -171,6 +173,7 @@ class RequirementsConfig:
     gust_rms_nz_max_g: float
     surface_position_max_frac: float
     surface_rate_max_frac: float
+    monte_carlo_p_exceed_max: float
     fail_on: tuple[RequirementGroup, ...]
     judged_models: tuple[ModelName, ...]
 
