@@ -282,6 +282,14 @@ def lq_output_feedback(
             # the tolerance as converged (J cannot be lowered further in floating point).
             converged = bool(np.linalg.norm(gv) <= STALL_FACTOR * gtol * max(1.0, abs(j)))
             break
+        if j - jt <= 1e-14 * abs(j) and np.linalg.norm(gt[free]) <= (
+            STALL_FACTOR * gtol * max(1.0, abs(jt))
+        ):
+            # At the optimum in floating point: J no longer decreases and the gradient is
+            # within STALL_FACTOR of the tolerance (as for a stalled line search).
+            k, j, gv = kt, jt, gt[free]
+            converged = True
+            break
         s_vec = step * d
         y_vec = gt[free] - gv
         sy = s_vec @ y_vec
