@@ -323,9 +323,11 @@ def check_design(
 
         verdicts += point_verdicts(design, lin, uncertainty, model, omega)
     verdicts += stability_margin_verdicts(design, g, k, settings)
+    jsbsim_stable = False
     if g_j is not None:
         stab_j = _stability_verdict("closed_loop_stability", g_j, design, "on JSBSim's plant")
         verdicts.append(stab_j.at(model="jsbsim"))
+        jsbsim_stable = stab_j.passed
         if stab_j.passed:
             verdicts += [
                 v.at(model="jsbsim") for v in stability_margin_verdicts(design, g_j, k, settings)
@@ -359,7 +361,10 @@ def check_design(
                 title=f"{design.name} at {point}: loop gain at the plant {at}",
             )
         )
-        figures.append(_disk_margin_figure(design, point, g, g_j, k, settings, plot_dir / stem))
+        g_stable = g_j if jsbsim_stable else None
+        figures.append(
+            _disk_margin_figure(design, point, g, g_stable, k, settings, plot_dir / stem)
+        )
     return PointChecks(point, design.name, at, tuple(verdicts), tuple(figures))
 
 
@@ -401,12 +406,13 @@ def _disk_margin_figure(
     stem: Path,
 ) -> Path:
     """Disk margins over frequency at the plant input and output, on the CasADi plant and on
-    JSBSim's where its loop is stable (``requirements.plots.plot_disk_margins``)."""
+    JSBSim's (``g_j``, given only when its loop is stable), by
+    ``requirements.plots.plot_disk_margins``."""
     from flightval.requirements.disk_margins import disk_margin_curve
     from flightval.requirements.plots import plot_disk_margins
 
     plants = {"casadi": g}
-    if g_j is not None and float(np.max(close_loop(g_j, design.controller).poles.real)) < 0:
+    if g_j is not None:
         plants["jsbsim"] = g_j
     curves = {
         f"{model} {at}": disk_margin_curve(plant, k, at)

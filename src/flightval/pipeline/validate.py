@@ -167,57 +167,19 @@ def _validate_transition(sc: Scenario, design_references: set[str]) -> None:
 def check_scheduler(sc: Scenario, address: str | None, timeout_s: float = 5.0) -> None:
     """Contact the Dask scheduler ``address`` before any work starts, when the scenario will
     use it (simulation enabled and ``simulation.monte_carlo_runs`` > 0; otherwise it is not
-    contacted): a TCP connect, then a ``distributed.Client`` handshake, each within
-    ``timeout_s``, then closed.
+    contacted): ``flightval.executors.check_scheduler_address``.
 
     Raises
     ------
     InputError
         ``--scheduler ADDRESS: ...`` when the address is malformed or nothing answers there.
     """
-    from urllib.parse import urlsplit
+    from flightval.executors import check_scheduler_address
 
     sim = sc.config.simulation
     if address is None or not sim.enabled or sim.monte_carlo_runs == 0:
         return
-    allowed = (
-        "the address of a running Dask scheduler, tcp://HOST:PORT (the 'dask scheduler' command "
-        "prints it), or no --scheduler for local worker processes"
-    )
-    text = address.strip()
-    parts = urlsplit(text if "://" in text else f"tcp://{text}")
-    try:
-        host, port = parts.hostname, parts.port
-    except ValueError:
-        host, port = None, None
-    if parts.scheme in ("tcp", "tls"):
-        if not host or port is None:
-            raise InputError(
-                f"--scheduler {address!r}: not a HOST:PORT address; allowed: {allowed}"
-            )
-        import socket
-
-        try:
-            socket.create_connection((host, port), timeout=timeout_s).close()
-        except OSError as exc:
-            raise InputError(
-                f"--scheduler {address!r}: cannot reach {host}:{port} within {timeout_s:g} s "
-                f"({exc}); allowed: {allowed}"
-            ) from None
-    try:
-        from distributed import Client
-    except ImportError:
-        raise InputError(
-            f"--scheduler {address!r}: needs the 'distributed' package (pip install distributed)"
-            f"; allowed: {allowed}"
-        ) from None
-    try:
-        Client(text, timeout=timeout_s).close()
-    except Exception as exc:  # any failure to connect is a bad address
-        raise InputError(
-            f"--scheduler {address!r}: no Dask scheduler answered within {timeout_s:g} s "
-            f"({type(exc).__name__}: {str(exc)[:100]}); allowed: {allowed}"
-        ) from None
+    check_scheduler_address(address, timeout_s)
 
 
 def validate_before_work(sc: Scenario) -> None:
