@@ -198,8 +198,9 @@ def test_sigterm_during_monte_carlo_on_a_process_pool(tmp_path):
     from flightval.simulate.montecarlo import read_records
 
     records = read_records(mc["records_path"])  # streamed as each batch completed
+    failed = [(r["case_id"], r.get("error")) for r in records if not r["ok"]]
+    assert not failed, f"cases the stop interrupted were recorded as failed runs: {failed}"
     assert mc["n_finished"] == len(records) == mc["n_ok"] < mc["n_cases"]
-    assert all(r["ok"] for r in records)
     on_disk = {str(p) for p in tmp_path.glob("*/logs/montecarlo/*.mcap")}
     assert 1 <= len(on_disk) < 800
     time.sleep(1.0)

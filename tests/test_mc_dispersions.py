@@ -8,13 +8,17 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 
+from flightval.abort import RunAborted, install_abort_handlers
 from flightval.models.session import ModelSession
 from flightval.simulate import Doublet, SimConfig
 from flightval.simulate.handmade import pitch_rate_pi
@@ -130,6 +134,28 @@ def test_an_untrimmable_sample_is_a_failed_case_with_its_sample():
     assert not rec.ok
     assert "trim of the dispersed aircraft (thrust = 0.05) did not converge" in rec.error
     assert rec.to_dict()["parameters"] == {"thrust": 0.05}
+
+
+def test_a_case_that_fails_after_a_stop_was_interrupted_not_failed():
+    """A signal can land in a call that turns it into an ordinary error (a C callback); once
+    the process was told to stop, such a case is an interrupted run (RunAborted), never a
+    failed record that would count as a flown case in the aborted statistics."""
+    case = MonteCarloCase(
+        "t", NOMINAL, pitch_rate_pi(), 1, config=SimConfig(duration_s=0.5),
+        parameters={"thrust": 0.05},
+    )  # fmt: skip
+    restore = install_abort_handlers()
+    try:
+        with pytest.raises(RunAborted):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5.0)  # the handler raises at the next bytecode
+        with pytest.raises(RunAborted) as info:
+            run_case(case)
+        assert "did not converge" in str(info.value.__cause__)
+    finally:
+        restore()
+        install_abort_handlers()()  # forget the signal: later tests start unsignalled
+    assert not run_case(case).ok  # unsignalled, the same case is a failed run
 
 
 def test_jsbsim_applies_mass_and_lists_what_it_does_not_take():

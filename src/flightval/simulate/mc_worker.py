@@ -349,6 +349,9 @@ def run_case(case: MonteCarloCase, *, session: ModelSession | None = None) -> Mo
         log = None if case.log_path is None else str(case.log_path)
         return _summary(res, case, log, trim, not_applied)
     except Exception as exc:  # a single failed run must not lose the sweep
+        stopped = abort_requested()
+        if stopped is not None:  # the stop landed in a call that turned it into an error
+            raise RunAborted(stopped) from exc  # (a C callback): the case was interrupted
         return MonteCarloRecord.failed(
             case, f"{type(exc).__name__}: {exc}", traceback.format_exc(limit=3)
         )

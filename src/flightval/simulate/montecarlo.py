@@ -273,9 +273,12 @@ def run_monte_carlo(
                 try:
                     out = fut.result()
                 except (Exception, RunAborted) as exc:  # the worker died or was stopped
-                    if isinstance(exc, RunAborted) and abort_requested() is not None:
+                    stopped_by = abort_requested()
+                    if stopped_by is not None:  # this process was signalled: not a failure
                         futures[fut] = b  # its finished cases are collected below
-                        raise  # this process was signalled (the handler ran in result())
+                        if isinstance(exc, RunAborted):
+                            raise  # the handler ran in result()
+                        raise RunAborted(stopped_by) from exc
                     out = [
                         MonteCarloRecord.failed(c, f"worker failed: {type(exc).__name__}: {exc}")
                         for c in cases[b.start : b.stop]
