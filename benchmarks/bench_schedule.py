@@ -22,10 +22,15 @@ The machine's capacity (``benchmarks/capacity.py``) is measured on the same kind
 processes together vs 1 alone, one BLAS thread each, best of 2), before and after the timed
 runs (``capacity_2p`` is the mean): read the speed-ups against it, not against 2.
 
-Run: ``python benchmarks/bench_schedule.py`` (both grids, about 3 minutes on 2 idle cores;
+The 6 x 4 grid (about 20 s on one worker) is timed as ``--repeat`` pairs (default 3) of a
+1-worker and a 2-worker run back to back, and its speed-up is the median of the pairs' ratios:
+on this shared 2-core machine one pair's ratio moves by +-0.2 with the neighbours' load (seen:
+1.43 to 2.00 within half an hour). The 12 x 6 grid is timed once.
+
+Run: ``python benchmarks/bench_schedule.py`` (both grids, about 4 minutes on 2 idle cores;
 ``--quick``: the 6 x 4 grid only, speedup_12x6=nan). Last line:
-``RESULT speedup_6x4=<1 worker / 2 workers> speedup_12x6=<same> capacity_2p=<machine>
-seconds=<2 workers, 6x4> speedup=<speedup_6x4>``.
+``RESULT speedup_6x4=<median of 1 worker / 2 workers> speedup_12x6=<same, one pair>
+capacity_2p=<machine> seconds=<2 workers, 6x4, median pair> speedup=<speedup_6x4>``.
 """
 
 from __future__ import annotations
@@ -103,38 +108,62 @@ def _close(diff: str, rtol: float = 1e-6) -> bool:
     return abs(a - b) <= rtol * max(abs(a), abs(b))
 
 
-def compare(name: str, settings: tuple[ScheduleSettings, ...]) -> tuple[float, float, list[str]]:
-    """Time ``settings`` with 1 and 2 workers; (t1 [s], t2 [s], differences not allowed)."""
-    t1, r1 = timed(settings, 1)
-    t2, r2 = timed(settings, 2)
-    diffs = [
-        d
-        for a, b in zip(r1, r2, strict=True)
-        for d in differences(to_jsonable(a.to_dict()), to_jsonable(b.to_dict()), a.settings.label)
-    ]
-    # JSBSim's trim+linearisation differs at the 1e-12 level with the history of the process it
-    # runs in (seen between runs, not reproducible on demand): model-form numbers are compared
-    # to 1e-6 relative, everything from the CasADi model must be identical.
-    jsbsim = [d for d in diffs if ".model_form." in d]
-    bad = [d for d in diffs if not (".model_form." in d and _close(d))]
-    for r in r1:
+def compare(
+    name: str, settings: tuple[ScheduleSettings, ...], repeat: int = 1
+) -> tuple[float, float, list[str]]:
+    """Time ``settings`` with 1 and 2 workers, ``repeat`` pairs of runs one after the other;
+    (speed-up [-]: the median over the pairs of t1 / t2, t2 [s] of that pair, differences not
+    allowed). Each pair is timed back to back, so that a change of the machine's load between
+    pairs moves both of its runs."""
+    pairs = []
+    bad: list[str] = []
+    jsbsim: list[str] = []
+    for k in range(repeat):
+        t1, r1 = timed(settings, 1)
+        t2, r2 = timed(settings, 2)
+        pairs.append((t1 / t2, t1, t2))
+        diffs = [
+            d
+            for a, b in zip(r1, r2, strict=True)
+            for d in differences(
+                to_jsonable(a.to_dict()), to_jsonable(b.to_dict()), a.settings.label
+            )
+        ]
+        # JSBSim's trim+linearisation differs at the 1e-12 level with the history of the
+        # process it runs in (seen between runs, not reproducible on demand): model-form
+        # numbers are compared to 1e-6 relative, everything from the CasADi model must be
+        # identical.
+        jsbsim += [d for d in diffs if ".model_form." in d]
+        bad += [d for d in diffs if not (".model_form." in d and _close(d))]
+        if k == 0:
+            for r in r1:
+                print(
+                    f"{r.settings.recipe} {name}: {sum(p.ok for p in r.points)} points "
+                    f"designed, {len(r.pairs)} pair checks, passed {r.passed}",
+                    file=sys.stderr,
+                )
         print(
-            f"{r.settings.recipe} {name}: {sum(p.ok for p in r.points)} points designed, "
-            f"{len(r.pairs)} pair checks, passed {r.passed}",
+            f"{name} pair {k + 1}/{repeat}: 1 worker {t1:.2f} s, 2 workers {t2:.2f} s, "
+            f"speed-up {t1 / t2:.2f}",
             file=sys.stderr,
         )
+    pairs.sort()
+    speedup, _, t2 = pairs[len(pairs) // 2]
+    spread = f" (pairs: {', '.join(f'{p[0]:.2f}' for p in pairs)})" if repeat > 1 else ""
     print(
-        f"{name}: 1 worker {t1:.2f} s, 2 workers {t2:.2f} s, speed-up {t1 / t2:.2f}; results "
-        f"identical: {not bad} ({len(jsbsim)} JSBSim model-form numbers differ by <= 1e-6 "
-        "relative)",
+        f"{name}: speed-up {speedup:.2f}, the median of {repeat}{spread}; results identical: "
+        f"{not bad} ({len(jsbsim)} JSBSim model-form numbers differ by <= 1e-6 relative)",
         file=sys.stderr,
     )
-    return t1, t2, bad
+    return speedup, t2, bad
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the 6 x 4 grid only")
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="pairs of 6 x 4 runs, median taken (default 3)"
+    )
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from capacity import capacity
@@ -144,19 +173,18 @@ def main(argv: list[str] | None = None) -> int:
     run_schedules([replace(s, vt_fps=(500.0, 600.0), alt_ft=(0.0,)) for s in SETTINGS])
     caps = [capacity("bench_schedule:node_work", n=2, repeat=2)]
     print(caps[0].text(), file=sys.stderr)
-    t1, t2, bad = compare("6x4", SETTINGS)
+    speedup, t2, bad = compare("6x4", SETTINGS, repeat=args.repeat)
     speedup_large = math.nan
     if not args.quick:
-        t1_large, t2_large, bad_large = compare("12x6", LARGE)
+        speedup_large, _, bad_large = compare("12x6", LARGE)
         bad += bad_large
-        speedup_large = t1_large / t2_large
     # measured again after the runs: the load of a shared machine moves
     caps.append(capacity("bench_schedule:node_work", n=2, repeat=2))
     print(caps[1].text(), file=sys.stderr)
     cap_2p = sum(c.ratio for c in caps) / len(caps)
     print(
-        f"speed-ups 6x4 {t1 / t2:.2f}, 12x6 {speedup_large:.2f} against a machine capacity of "
-        f"{cap_2p:.2f} (mean of before and after): {t1 / t2 / cap_2p:.0%} and "
+        f"speed-ups 6x4 {speedup:.2f}, 12x6 {speedup_large:.2f} against a machine capacity of "
+        f"{cap_2p:.2f} (mean of before and after): {speedup / cap_2p:.0%} and "
         f"{speedup_large / cap_2p:.0%} of what two processes get here",
         file=sys.stderr,
     )
@@ -166,8 +194,8 @@ def main(argv: list[str] | None = None) -> int:
         print("results differ between 1 and 2 workers:", *bad[:10], sep="\n", file=sys.stderr)
         return 1
     print(
-        f"RESULT speedup_6x4={t1 / t2:.2f} speedup_12x6={speedup_large:.2f} "
-        f"capacity_2p={cap_2p:.2f} seconds={t2:.2f} speedup={t1 / t2:.2f}"
+        f"RESULT speedup_6x4={speedup:.2f} speedup_12x6={speedup_large:.2f} "
+        f"capacity_2p={cap_2p:.2f} seconds={t2:.2f} speedup={speedup:.2f}"
     )
     return 0
 

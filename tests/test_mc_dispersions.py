@@ -76,19 +76,31 @@ def test_case_samples_come_from_the_case_seed_and_size_the_delay_line_once():
 
 
 @pytest.mark.slow
-def test_dispersed_sweep_is_the_same_in_process_and_on_two_workers(tmp_path):
+def test_dispersed_sweep_is_the_same_in_process_on_two_workers_and_on_dask(tmp_path):
+    import distributed
+
     runs = {}
-    for name, kw in (("one", {"workers": 0}), ("two", {"workers": 2, "batch_size": 1})):
-        path = tmp_path / f"{name}.jsonl"
-        res = run_monte_carlo(_cases(), progress=False, records_path=path, limits=LIMITS, **kw)
-        records = read_records(path)
-        for r in records:
-            r.pop("wall_time_s", None)
-        runs[name] = (res, records)
-    (one, rec_one), (two, rec_two) = runs["one"], runs["two"]
-    assert one.n_ok == two.n_ok == 6
-    assert rec_one == rec_two
-    assert json.dumps(one.statistics.to_dict()) == json.dumps(two.statistics.to_dict())
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0"
+    ) as cluster:
+        executors = (
+            ("one", {"workers": 0}),
+            ("two", {"workers": 2, "batch_size": 1}),
+            ("dask", {"scheduler": cluster.scheduler_address, "batch_size": 2}),
+        )
+        for name, kw in executors:
+            path = tmp_path / f"{name}.jsonl"
+            res = run_monte_carlo(_cases(), progress=False, records_path=path, limits=LIMITS, **kw)
+            records = read_records(path)
+            for r in records:
+                r.pop("wall_time_s", None)
+            runs[name] = (res, records)
+    (one, rec_one), (two, rec_two), (dask, rec_dask) = runs["one"], runs["two"], runs["dask"]
+    assert dask.executor.startswith("dask")
+    assert one.n_ok == two.n_ok == dask.n_ok == 6
+    assert rec_one == rec_two == rec_dask
+    stats = json.dumps(one.statistics.to_dict())
+    assert stats == json.dumps(two.statistics.to_dict()) == json.dumps(dask.statistics.to_dict())
     # the records keep the samples; the statistics say the dispersions were applied
     assert [r["parameters"] for r in rec_one] == [c.parameters for c in _cases()]
     g = one.statistics.groups[0].to_dict()["dispersions"]

@@ -112,3 +112,20 @@ def test_dask_tcp_loopback_cluster_with_worker_processes():
     local = run_monte_carlo(cases, workers=0, progress=False)
     assert res.n_ok == 4 and res.workers == 2
     assert _key(res.records) == _key(local.records)
+
+
+def test_pool_warm_up_writes_no_log(tmp_path):
+    """The pool's warm-up flies case 0 for one step to build its model, trim and loop; it
+    writes no file, so a sweep stopped before case 0 runs leaves no log that is not case 0's."""
+    from dataclasses import replace
+
+    from flightval.executors import process_pool
+    from flightval.simulate.montecarlo import warm_worker
+
+    case = replace(_cases()[0], log_path=str(tmp_path / "case0.mcap"))
+    pool = process_pool(1, warm_worker, (case,))
+    try:
+        assert pool.submit(sum, (1, 2)).result(timeout=120) == 3  # the initializer has run
+    finally:
+        pool.shutdown(wait=True)
+    assert list(tmp_path.iterdir()) == []

@@ -427,7 +427,10 @@ def warm_worker(case: MonteCarloCase | None) -> None:
         turbulence=None,
         commands=(),
         config=replace(case.config, duration_s=case.config.dt_s),
+        log_path=None,  # no file: a stopped sweep must not leave a log that is not case 0's
     )
+    if case.log_path is not None:
+        import flightval.flightlog  # noqa: F401  (imported once here, not in the first case)
     try:
         with worker_busy():
             run_case(short, session=session)
