@@ -30,7 +30,8 @@ on this shared 2-core machine one pair's ratio moves by +-0.2 with the neighbour
 Run: ``python benchmarks/bench_schedule.py`` (both grids, about 4 minutes on 2 idle cores;
 ``--quick``: the 6 x 4 grid only, speedup_12x6=nan). Last line:
 ``RESULT speedup_6x4=<median of 1 worker / 2 workers> speedup_12x6=<same, one pair>
-capacity_2p=<machine> seconds=<2 workers, 6x4, median pair> speedup=<speedup_6x4>``.
+capacity_2p=<machine> seconds=<2 workers, 6x4, median pair> speedup=<speedup_6x4>
+identical=<1: the results of 1 and 2 workers agree; 0: they differ, exit status 1>``.
 """
 
 from __future__ import annotations
@@ -192,12 +193,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"cpus {os.cpu_count()}, load average before/after: {load0} / {load}", file=sys.stderr)
     if bad:
         print("results differ between 1 and 2 workers:", *bad[:10], sep="\n", file=sys.stderr)
-        return 1
     print(
         f"RESULT speedup_6x4={speedup:.2f} speedup_12x6={speedup_large:.2f} "
-        f"capacity_2p={cap_2p:.2f} seconds={t2:.2f} speedup={speedup:.2f}"
+        f"capacity_2p={cap_2p:.2f} seconds={t2:.2f} speedup={speedup:.2f} "
+        f"identical={int(not bad)}"
     )
-    return 0
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":

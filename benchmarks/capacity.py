@@ -118,11 +118,6 @@ def capacity(target: str | None = None, n: int = 2, repeat: int = 3) -> Capacity
     return Capacity(target, n, alone, together)
 
 
-def parallel_capacity(n: int = 2, target: str | None = None) -> float:
-    """``capacity(target, n).ratio``."""
-    return capacity(target, n).ratio
-
-
 if __name__ == "__main__":
     cap = capacity()
     print(cap.text())

@@ -97,6 +97,32 @@ def test_sections_collapse_link_and_embed_each_figure_once(tmp_path):
     assert "| 1 | –" in md
 
 
+def test_point_without_logs_has_no_blank_figure_and_no_dead_links(tmp_path):
+    from types import SimpleNamespace
+
+    from flightval.report.run_sections import point_simulations
+
+    result = SimpleNamespace(run_dir=tmp_path)
+    rms = {"predicted_rms": {"alpha": 0.01}, "measured_rms": {"alpha": 0.012}}
+    sims = [  # simulation.log = "none": no log at all; and a log path whose file is gone
+        SimpleNamespace(model="casadi", seed=1, log_path=None, command_response={}, linear_rms=rms),
+        SimpleNamespace(
+            model="jsbsim",
+            seed=1,
+            log_path=str(tmp_path / "logs" / "gone.mcap"),
+            command_response={"log": str(tmp_path / "logs" / "calm_gone.mcap")},
+            linear_rms=None,
+        ),
+    ]
+    section = point_simulations(result, "vt450_h0", sims)  # type: ignore[arg-type]
+    assert section.figures == () and section.links == ()
+    assert not list(tmp_path.rglob("*.png"))
+    assert any("no response figure" in p for p in section.paragraphs)
+    assert any("casadi seed 1" in p for p in section.paragraphs)  # the RMS lines stay
+    text = Report("t", "PASS: ok", (section,)).to_html()
+    assert "<img" not in text and ".mcap" not in text
+
+
 def test_embedded_png_is_smaller_than_the_file(tmp_path):
     from matplotlib.figure import Figure
 

@@ -495,6 +495,45 @@ def test_disk_margin_curve_of_a_first_order_loop_is_analytic() -> None:
     np.testing.assert_allclose(c.full_complex_alpha, exact, rtol=1e-9)
 
 
+def test_disk_margin_curve_of_an_unstable_loop_is_zero_everywhere(tmp_path, monkeypatch) -> None:
+    # L = 0.5/(s - 1) in negative feedback: 1 + L = 0 at s = 1 - 0.5 = 0.5 > 0, unstable
+    # (while |S - 1/2| is finite on jω, so a curve from S alone would look healthy).
+    loop = control.ss(control.tf([0.5], [1.0, -1.0]))
+    poles = control.feedback(loop, 1.0).poles()
+    np.testing.assert_allclose(poles, [0.5], rtol=1e-12)
+    c = disk_margin_curve(loop, np.eye(1), "output", W_GRID)
+    assert c.closed_loop_stable is False
+    np.testing.assert_array_equal(c.loop_independent_alpha, np.zeros(W_GRID.size))
+    np.testing.assert_array_equal(c.full_complex_alpha, np.zeros(W_GRID.size))
+    assert multiloop_disk_margin_from_loop(loop, W_GRID).loop_independent_alpha == 0.0
+    stable = disk_margin_curve(control.ss(control.tf([2.0], [1.0, 1.0])), np.eye(1), "output")
+    assert stable.closed_loop_stable is True
+    # The plot draws it at 0 dB and says so in the legend.
+    from matplotlib.figure import Figure
+
+    seen: list[Figure] = []
+    save = Figure.savefig
+
+    def keep(fig: Figure, *args, **kwargs):
+        seen.append(fig)
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    plot_disk_margins({"casadi output": c}, 2.0 / 3.0, tmp_path / "disk.png", "unstable")
+    ax = seen[0].axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "casadi output (closed loop unstable)" in labels
+    np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), np.zeros(W_GRID.size))
+
+
+def test_disk_alpha_gain_db_of_an_array_is_the_scalar_elementwise() -> None:
+    a = np.array([-1.0, 0.0, math.nan, 1e-3, 2.0 / 3.0, 1.0, 1.999, 2.0, 3.0, math.inf])
+    db = disk_alpha_gain_db(a)
+    assert isinstance(db, np.ndarray) and db.shape == a.shape
+    np.testing.assert_allclose(db, [disk_alpha_gain_db(float(x)) for x in a], rtol=1e-14)
+    assert db[4] == pytest.approx(DB2, rel=1e-12)
+
+
 @pytest.mark.parametrize("name", ["random 2x2", "integrating 2x2", "random 3x3"])
 def test_disk_margin_curve_never_overstates_the_judged_margins(name: str) -> None:
     loop = _coupled_loops()[name]

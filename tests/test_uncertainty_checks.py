@@ -102,7 +102,11 @@ def test_schema_errors_name_file_line_key_and_allowed(tmp_path, old, new, line, 
          "uncertainty.parameter[1].half_width", "not used by a gaussian"),
         ('name = "mass"', 'name = "cm_static"', 21, "uncertainty.parameter[1].name",
          "dispersed twice"),
-        ("sigma = 0.02", "sigma = 0.4", 23, "uncertainty.parameter[1].sigma", "reaches 0"),
+        ("sigma = 0.02", "sigma = 0.4", 23, "uncertainty.parameter[1].sigma",
+         "comes within 0.1 of 0"),
+        # 3 x 0.31 = 0.93: the box keeps mass > 0, but the covered-scale search would stop at
+        # 0.9 / 0.93 < 1, a verdict that could not pass
+        ("sigma = 0.02", "sigma = 0.31", 23, "uncertainty.parameter[1].sigma", "at most 0.9"),
     ],
 )  # fmt: skip
 def test_cross_key_errors_name_file_line_key_and_allowed(tmp_path, old, new, line, key, words):

@@ -117,3 +117,17 @@ def test_simulation_side_parameters_are_searched_through_the_run_settings(tmp_pa
         np.testing.assert_array_equal(r0.x[0], r3.x[0])  # same trim
         assert not np.allclose(r0.surfaces_deg, r3.surfaces_deg)
         assert len([k for k in session._cached if k[0] == "casadi_loop"]) == 1
+
+
+def test_sensor_noise_is_not_a_searched_dimension(tmp_path):
+    """The search flies calm sensors: a ``sensor_noise`` dispersion would be a dimension that
+    cannot move the objective, so it is left out of the box (the other dispersions stay)."""
+    from flightval.worstcase.setup import parameter_dimensions
+
+    text = SCENARIO.replace(
+        "[worst_case]",
+        '[[uncertainty.parameter]]\nname = "sensor_noise"\nhalf_width = 0.5\n\n[worst_case]',
+    )
+    path = tmp_path / "wc_noise.toml"
+    path.write_text(text)
+    assert [d.name for d in parameter_dimensions(load_scenario(path))] == ["param:mass"]

@@ -79,3 +79,72 @@ def emit(args: argparse.Namespace, result: Any, human: Callable[[], str] | str |
         if text is None:
             text = json.dumps(to_jsonable(result), indent=2)
         sys.stdout.write(text.rstrip("\n") + "\n")
+
+
+def positive_int(text: str) -> int:
+    """argparse type of a count of workers: an integer >= 1 (a bad one exits 2 naming it)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not an integer; allowed: 1, 2, ..."
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} out of range; allowed: 1, 2, ...")
+    return value
+
+
+def add_executor_flags(parser: argparse.ArgumentParser, workers_help: str, scheduler_help: str):
+    """``--workers N`` (local spawn pool; default 1, this process) and ``--scheduler ADDRESS``
+    (a Dask cluster), the one executor choice of ``flightval.executors``."""
+    parser.add_argument("--workers", type=positive_int, default=1, metavar="N", help=workers_help)
+    parser.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help=scheduler_help,
+    )
+
+
+def scheduler_address(text: str) -> str:
+    """argparse type of ``--scheduler``: a malformed address exits 2 before anything is read
+    (``flightval.executors.scheduler_host_port``); whether it answers is checked later."""
+    from flightval.errors import InputError
+    from flightval.executors import scheduler_host_port
+
+    try:
+        scheduler_host_port(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--scheduler ")) from None
+    return text
+
+
+def run_stoppable(
+    args: argparse.Namespace,
+    work: Callable[[argparse.Namespace], int],
+    aborted: Callable[[argparse.Namespace, Any], int],
+) -> int:
+    """``work(args)`` with SIGINT / SIGTERM raising ``RunAborted`` (``flightval.abort``);
+    a stopped run's exit status is ``aborted(args, exc)``. Installed first, before the heavy
+    imports, and restored on the way out."""
+    from flightval.abort import RunAborted, install_abort_handlers
+
+    restore = install_abort_handlers()
+    try:
+        return work(args)
+    except RunAborted as exc:
+        return aborted(args, exc)
+    finally:
+        restore()
+
+
+def ignore_late_signals() -> None:
+    """The work is complete (its results written): a late SIGINT / SIGTERM no longer aborts
+    it, so that stdout gets the one JSON object of the finished run."""
+    import signal
+
+    from flightval.abort import HANDLED_SIGNALS
+
+    for sig in HANDLED_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)

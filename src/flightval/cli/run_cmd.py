@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
-from flightval.abort import HANDLED_SIGNALS
 from flightval.cli.common import (
     EXIT_CHECK_FAILED,
     EXIT_OK,
+    add_executor_flags,
     add_json_flag,
     add_set_flag,
     emit,
+    ignore_late_signals,
     parse_overrides,
+    run_stoppable,
 )
-from flightval.errors import InputError
 
 RUN_EPILOG = """\
 exit status:
@@ -44,24 +44,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="scenario TOML file (see scenarios/)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        metavar="N",
-        help="local worker processes (spawn pool, one BLAS thread each) for the gain-schedule "
-        "check (node designs, pair and model-form checks) and the Monte Carlo runs; default 1 "
-        "(the schedule check in this process); not used with --scheduler",
-    )
-    p.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="tcp://HOST:PORT",
-        help="Dask scheduler address: the gain-schedule check and the Monte Carlo runs go to "
-        "that cluster (distributed.Client(address).get_executor()) instead of local processes; "
-        "a malformed address is refused at once, and the scheduler is contacted (5 s timeout) "
-        "before any work starts when the run uses it ([schedule] enabled, or simulation "
-        "enabled with monte_carlo_runs > 0); nothing answering: exit 2",
+    add_executor_flags(
+        p,
+        workers_help="local worker processes (spawn pool, one BLAS thread each) for the "
+        "gain-schedule check (node designs, pair and model-form checks) and the Monte Carlo "
+        "runs; default 1 (the schedule check in this process); not used with --scheduler",
+        scheduler_help="Dask scheduler address: the gain-schedule check and the Monte Carlo "
+        "runs go to that cluster (distributed.Client(address).get_executor()) instead of "
+        "local processes; a malformed address is refused at once, and the scheduler is "
+        "contacted (5 s timeout) before any work starts when the run uses it ([schedule] "
+        "enabled, or simulation enabled with monte_carlo_runs > 0); nothing answering: exit 2",
     )
     p.add_argument("--log-dir", default=None, help="overrides the scenario's output.log_dir")
     add_set_flag(p)
@@ -71,24 +63,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    # first, before the heavy imports: SIGINT / SIGTERM raise RunAborted from here on
-    from flightval.abort import RunAborted, install_abort_handlers
-
-    restore = install_abort_handlers()
-    try:
-        return _run_scenario_file(args)
-    except RunAborted as exc:
-        return _report_aborted(args, exc)
-    finally:
-        restore()
+    return run_stoppable(args, _run_scenario_file, _report_aborted)
 
 
 def _run_scenario_file(args: argparse.Namespace) -> int:
     from flightval.run import run_scenario, terminal_summary
     from flightval.scenario import load_scenario
 
-    if args.workers < 1:
-        raise InputError(f"--workers {args.workers}: allowed an integer >= 1")
     scenario = load_scenario(args.scenario, parse_overrides(args.set))
     result = run_scenario(
         scenario,
@@ -97,10 +78,7 @@ def _run_scenario_file(args: argparse.Namespace) -> int:
         log_dir=args.log_dir,
         progress=not args.no_progress,
     )
-    # the run is complete (results.json written): a late signal no longer aborts it, so that
-    # stdout gets the one JSON object of the finished run
-    for sig in HANDLED_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
+    ignore_late_signals()  # results.json is written
     summary = terminal_summary(result)
     if args.json:
         sys.stderr.write(summary + "\n")

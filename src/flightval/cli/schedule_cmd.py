@@ -18,6 +18,7 @@ from pathlib import Path
 from flightval.cli.common import (
     EXIT_CHECK_FAILED,
     EXIT_OK,
+    add_executor_flags,
     add_json_flag,
     add_set_flag,
     emit,
@@ -29,18 +30,6 @@ SCHEDULER_HELP = (
     "cluster (distributed.Client(address).get_executor()); contacted (5 s timeout) before any "
     "work starts, exit 2 when nothing answers"
 )
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not an integer; allowed: 1, 2, ..."
-        ) from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} out of range; allowed: 1, 2, ...")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -56,15 +45,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("scenario", metavar="SCENARIO.toml", help="scenario file")
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=1,
-        metavar="N",
-        help="local worker processes for the design and checks at the nodes (default 1: in "
-        "this process); not used with --scheduler",
+    add_executor_flags(
+        p,
+        workers_help="local worker processes for the design and checks at the nodes (default "
+        "1: in this process); not used with --scheduler",
+        scheduler_help=SCHEDULER_HELP,
     )
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help=SCHEDULER_HELP)
     p.add_argument(
         "--out",
         metavar="DIR",
@@ -153,12 +139,10 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``flightval schedule``."""
     from flightval.design.recipes import validate_scenario_designs
     from flightval.errors import InputError
-    from flightval.executors import check_scheduler_address, scheduler_host_port
+    from flightval.executors import check_scheduler_address
     from flightval.scenario import load_scenario
     from flightval.schedule.run import scheduled_settings
 
-    if args.scheduler is not None:  # a malformed address: exit 2 before reading anything
-        scheduler_host_port(args.scheduler)
     scenario = load_scenario(args.scenario, parse_overrides(args.set))
     validate_scenario_designs(scenario)
     settings = scheduled_settings(scenario)

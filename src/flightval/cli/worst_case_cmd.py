@@ -5,19 +5,20 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 
 from flightval.cli.common import (
     EXIT_CHECK_FAILED,
     EXIT_OK,
+    add_executor_flags,
     add_json_flag,
     add_set_flag,
     emit,
     format_table,
+    ignore_late_signals,
     parse_overrides,
+    run_stoppable,
 )
-from flightval.errors import InputError
 
 EPILOG = """\
 exit status:
@@ -45,19 +46,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="scenario TOML file with a [worst_case] table")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        metavar="N",
-        help="local worker processes (spawn pool, one BLAS thread each) for the evaluations; "
-        "default 1 (this process); not used with --scheduler",
-    )
-    p.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="tcp://HOST:PORT",
-        help="Dask scheduler address: the evaluations go to that cluster; contacted (5 s "
+    add_executor_flags(
+        p,
+        workers_help="local worker processes (spawn pool, one BLAS thread each) for the "
+        "evaluations; default 1 (this process); not used with --scheduler",
+        scheduler_help="Dask scheduler address: the evaluations go to that cluster; contacted "
+        "(5 s "
         "timeout) before any work; nothing answering: exit 2",
     )
     p.add_argument("--log-dir", default=None, help="overrides the scenario's output.log_dir")
@@ -68,19 +62,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from flightval.abort import RunAborted, install_abort_handlers
+    return run_stoppable(args, _search, _aborted)
 
-    restore = install_abort_handlers()
-    try:
-        return _search(args)
-    except RunAborted as exc:
-        text = f"flightval: worst-case search aborted by {exc.signal_name}"
-        if args.json:
-            sys.stderr.write(text + "\n")
-        emit(args, {"aborted": exc.signal_name, "exit_code": exc.exit_code}, text)
-        return exc.exit_code
-    finally:
-        restore()
+
+def _aborted(args: argparse.Namespace, exc) -> int:
+    text = f"flightval: worst-case search aborted by {exc.signal_name}"
+    if args.json:
+        sys.stderr.write(text + "\n")
+    emit(args, {"aborted": exc.signal_name, "exit_code": exc.exit_code}, text)
+    return int(exc.exit_code)
 
 
 def _num(x) -> str:
@@ -119,12 +109,9 @@ def _summary(d: dict) -> str:
 
 
 def _search(args: argparse.Namespace) -> int:
+    from flightval.executors import limit_blas_threads
     from flightval.scenario import load_scenario
     from flightval.worstcase import run_worst_case
-
-    if args.workers < 1:
-        raise InputError(f"--workers {args.workers}: allowed an integer >= 1")
-    from flightval.executors import limit_blas_threads
 
     # evaluations in this process are small-matrix work, like a pool worker's: one BLAS thread
     limit_blas_threads(1)
@@ -136,8 +123,7 @@ def _search(args: argparse.Namespace) -> int:
         log_dir=args.log_dir,
         progress=not args.no_progress,
     )
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)
+    ignore_late_signals()  # worst_case.json is written
     payload = result.to_dict()
     text = _summary(payload)
     if args.json:

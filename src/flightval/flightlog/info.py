@@ -4,7 +4,6 @@ the summary section or, for a truncated log, by streaming its records."""
 from __future__ import annotations
 
 import json
-import struct
 from collections.abc import Generator
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +14,7 @@ from flightval.flightlog.reader import (
     _metadata,
     _step_time,
     _time_base,
+    damage_errors,
 )
 from flightval.flightlog.schema import (
     _check_magic,
@@ -81,7 +81,6 @@ def _schema_fields(schema, channel=None) -> tuple[str, ...]:
 
 def log_info(path: str | Path) -> LogInfo:
     """Summarise a log (also a truncated one: then ``complete`` is False)."""
-    from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     path = Path(path)
@@ -90,12 +89,13 @@ def log_info(path: str | Path) -> LogInfo:
         try:
             reader = make_reader(stream)
             summary = reader.get_summary()
-        except (McapError, struct.error, ValueError, EOFError):
-            summary = None
+            if summary is not None:
+                metadata = _metadata(reader)
+                attachments = tuple(a.name for a in reader.iter_attachments())
+        except damage_errors():
+            summary = None  # a damaged summary or record: what streaming the file finds
         if summary is None:
             return _streamed_info(path)
-        metadata = _metadata(reader)
-        attachments = tuple(a.name for a in reader.iter_attachments())
     dt_s, dt_ns = _time_base(metadata)
     stats = summary.statistics
     counts = dict(stats.channel_message_counts) if stats else {}

@@ -181,7 +181,7 @@ def metadata_record(buf: memoryview, offset: int) -> tuple[str, dict[str, str]]:
     return c.string(), c.str_map()
 
 
-def chunk_data(buf: memoryview, index: ChunkIndexRec, *, check_crc: bool = True) -> bytes:
+def chunk_data(buf: memoryview, index: ChunkIndexRec) -> bytes:
     """The uncompressed records of a chunk (zstd or uncompressed; CRC checked when set)."""
     c = _record(buf, index.chunk_start_offset, OP_CHUNK)
     _start, _end, size, crc = c.unpack("<QQQI")
@@ -190,7 +190,11 @@ def chunk_data(buf: memoryview, index: ChunkIndexRec, *, check_crc: bool = True)
     if compression == "zstd":
         import zstandard
 
-        data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
+        try:
+            data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
+        except zstandard.ZstdError as exc:
+            at = index.chunk_start_offset
+            raise DamagedChunkError(f"chunk at byte {at}: zstd data damaged ({exc})") from None
     elif compression == "":
         data = bytes(raw)
     else:
@@ -198,7 +202,7 @@ def chunk_data(buf: memoryview, index: ChunkIndexRec, *, check_crc: bool = True)
     if len(data) != size:
         at = index.chunk_start_offset
         raise DamagedChunkError(f"chunk at byte {at}: {len(data)} B, expected {size}")
-    if check_crc and crc and zlib.crc32(data) != crc:
+    if crc and zlib.crc32(data) != crc:
         raise DamagedChunkError(f"chunk at byte {index.chunk_start_offset}: CRC mismatch")
     return data
 
@@ -208,6 +212,8 @@ def message_index(buf: memoryview, offset: int) -> tuple[int, np.ndarray]:
     c = _record(buf, offset, OP_MESSAGE_INDEX)
     cid = c.u16()
     n = c.u32()
+    if n % 16:
+        raise ScanError(f"message index at byte {offset}: length {n} is not a multiple of 16")
     pairs = np.frombuffer(c.take(n), dtype="<u8").reshape(-1, 2)
     return cid, pairs
 

@@ -106,7 +106,6 @@ class LogSample:
 
 
 def _open_seeking(path: Path):
-    from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     _check_magic(path)
@@ -114,7 +113,7 @@ def _open_seeking(path: Path):
     try:
         reader = make_reader(stream, validate_crcs=True)
         summary = reader.get_summary()
-    except (McapError, struct.error, ValueError, EOFError) as exc:
+    except damage_errors() as exc:
         stream.close()
         raise InputError(
             f"{path}: the MCAP file is truncated or damaged ({exc}); salvage it with "
@@ -146,7 +145,7 @@ def _decode_values(data: bytes) -> dict[str, float]:
     return {k: (math.nan if v is None else float(v)) for k, v in obj.items()}
 
 
-def _value_decoder(schema, channel) -> Callable[[bytes], dict[str, float]]:
+def _value_decoder(path: Path, schema, channel) -> Callable[[bytes], dict[str, float]]:
     """Decoder of a data channel's messages: JSON (v1) or flat float64 CDR (v2)."""
     if channel.message_encoding == "json":
         return _decode_values
@@ -155,9 +154,9 @@ def _value_decoder(schema, channel) -> Callable[[bytes], dict[str, float]]:
         names = cdr.channel_field_names(schema.encoding, schema.data, channel.metadata)
     if names is None:
         raise InputError(
-            f"topic {channel.topic}: message encoding {channel.message_encoding!r} with schema "
-            f"{getattr(schema, 'name', None)!r} is not a flightval data message (JSON, or CDR "
-            "of float64 fields)"
+            f"{path}: topic {channel.topic}: message encoding {channel.message_encoding!r} "
+            f"with schema {getattr(schema, 'name', None)!r} is not a flightval data message "
+            "(JSON, or CDR of float64 fields)"
         )
     fields, n = names, len(names)
     return lambda data: dict(zip(fields, cdr.decode_one(data, n), strict=True))
@@ -187,17 +186,42 @@ def iter_log(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[
     path = Path(path)
     stream, reader, _summary = _open_seeking(path)
     with stream:
-        dt_s, dt_ns = _time_base(_metadata(reader))
-        wanted = None if topics is None else list(topics)
-        decoders: dict[int, Callable[[bytes], dict[str, float]]] = {}
-        for schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
-            if channel.topic in FOXGLOVE_TOPICS:
-                continue
-            decode = decoders.get(channel.id)
-            if decode is None:
-                decode = decoders[channel.id] = _value_decoder(schema, channel)
-            step, t_s = _step_time(message.log_time, dt_s, dt_ns)
-            yield LogSample(channel.topic, step, t_s, decode(message.data))
+        try:
+            yield from _iter_samples(path, reader, topics)
+        except InputError:
+            raise
+        except damage_errors() as exc:
+            raise _damaged(path, exc) from None
+
+
+def _iter_samples(path: Path, reader, topics: Iterable[str] | None) -> Iterator[LogSample]:
+    dt_s, dt_ns = _time_base(_metadata(reader))
+    wanted = None if topics is None else list(topics)
+    decoders: dict[int, Callable[[bytes], dict[str, float]]] = {}
+    for schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=True):
+        if channel.topic in FOXGLOVE_TOPICS:
+            continue
+        decode = decoders.get(channel.id)
+        if decode is None:
+            decode = decoders[channel.id] = _value_decoder(path, schema, channel)
+        step, t_s = _step_time(message.log_time, dt_s, dt_ns)
+        yield LogSample(channel.topic, step, t_s, decode(message.data))
+
+
+def damage_errors() -> tuple[type[Exception], ...]:
+    """What the mcap reader and zstd raise on a truncated or damaged file."""
+    from mcap.exceptions import McapError
+    from zstandard import ZstdError
+
+    return (McapError, ZstdError, struct.error, ValueError, EOFError, KeyError, OSError)
+
+
+def _damaged(path: Path, exc: Exception) -> InputError:
+    """The InputError of a file the mcap reader fails on (naming the library's error)."""
+    return InputError(
+        f"{path}: the MCAP file is damaged ({type(exc).__name__}: {exc}); salvage its "
+        f"complete chunks with `flightval log recover {path} -o FIXED.mcap`"
+    )
 
 
 def read_log(path: str | Path, topics: Iterable[str] | None = None) -> LogData:
@@ -241,18 +265,12 @@ def read_log(path: str | Path, topics: Iterable[str] | None = None) -> LogData:
         ) from None
     except (mcap_scan.ScanError, struct.error, UnicodeDecodeError, KeyError):
         pass  # not a complete v2 file the fast path handles: the mcap reader decides
-    from mcap.exceptions import McapError
-    from zstandard import ZstdError
-
     try:
         return _read_with_mcap(path, wanted)
     except InputError:
         raise
-    except (McapError, ZstdError, struct.error, ValueError, EOFError) as exc:
-        raise InputError(
-            f"{path}: the MCAP file is damaged ({type(exc).__name__}: {exc}); salvage its "
-            f"complete chunks with `flightval log recover {path} -o FIXED.mcap`"
-        ) from None
+    except damage_errors() as exc:
+        raise _damaged(path, exc) from None
 
 
 def _check_topics(
@@ -341,7 +359,7 @@ def _read_with_mcap(path: Path, wanted: list[str] | None) -> LogData:
                 decode = decoders[channel.id] = (
                     json.loads
                     if channel.message_encoding == "json"
-                    else _value_decoder(schema, channel)
+                    else _value_decoder(path, schema, channel)
                 )
             obj = decode(message.data)
             keys = names.setdefault(topic, tuple(obj))

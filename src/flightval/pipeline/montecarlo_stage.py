@@ -252,7 +252,8 @@ def monte_carlo(
     if not sim.enabled or sim.monte_carlo_runs == 0:
         return MonteCarloStage()
     cases = monte_carlo_cases(sc, points, designs, checks, run_dir)
-    prog.say(f"Monte Carlo: {len(cases)} runs on {workers} worker(s)")
+    where = f"the Dask cluster at {scheduler}" if scheduler else f"{workers} worker(s)"
+    prog.say(f"Monte Carlo: {len(cases)} runs on {where}")
     limits = monte_carlo_limits(sc)
     res = run_monte_carlo(
         cases,
@@ -288,12 +289,12 @@ def exceedance_verdicts(stats: Any, settings: Any) -> tuple[RequirementVerdict, 
     src = "scenario [requirements].monte_carlo_p_exceed_max; Clopper-Pearson 95 % upper bound"
     out = []
     for g in stats.groups:
-        items = [("departure", "a departure", g.departure)]
+        items = [("departure", "a departure", g.departure, src)]
         for ex in g.limits:
             lim = ex.limit
             what = f"a run beyond {lim.metric} {lim.op} {lim.value:g} {lim.unit}"
-            items.append((lim.name, what, ex.exceed))
-        for name, what, prop in items:
+            items.append((lim.name, what, ex.exceed, f"{src}; limit: {lim.source}"))
+        for name, what, prop, source in items:
             v = judge(
                 f"monte_carlo_{name}",
                 prop.ci95[1],
@@ -301,7 +302,7 @@ def exceedance_verdicts(stats: Any, settings: Any) -> tuple[RequirementVerdict, 
                 "<=",
                 "-",
                 f"P({what}): upper 95 % bound <= {p_max:g} ({prop.k} of {prop.n} runs)",
-                src,
+                source,
                 details={"k": prop.k, "n": prop.n, "p": prop.p, "ci95": list(prop.ci95)},
             )
             out.append(apply_policy(v.at(point=g.point, model=g.model), settings))

@@ -41,7 +41,8 @@ def linear_summary(verdicts: Iterable[Any]) -> dict[str, Any] | None:
         ``first_order_met``, ``exact_met`` (the bound at scale 1; None: not checked),
         ``segment_exact_met``, ``scale_first_order``, ``scale_exact`` [-] (largest joint
         scale of the box covered), ``scale`` (the exact one when checked, else first order),
-        ``covered`` (``scale`` ≥ 1), ``parameters`` (the CasADi parameters of the box); None
+        ``covered`` (``scale`` ≥ 1), ``parameters`` (the CasADi parameters of the box),
+        ``scale_max`` (the cap of the scale search: a scale there is a lower bound); None
         when the design has no parameter-box verdict. :func:`robustness` adds
         ``not_in_box``, the dispersed parameters the box does not hold.
     """
@@ -71,6 +72,7 @@ def linear_summary(verdicts: Iterable[Any]) -> dict[str, Any] | None:
         "scale": s,
         "covered": None if s is None else s >= 1.0,
         "parameters": list((details or {}).get("parameters", [])),
+        "scale_max": float((details or {}).get("scale_max", math.inf)),
     }
 
 
@@ -157,7 +159,7 @@ def agreement(linear: Mapping[str, Any] | None, nl: Mapping[str, Any]) -> tuple[
     if linear is None or linear.get("covered") is None:
         return "nonlinear only", f"linear: no CasADi parameter in the box; {runs}"
     s = linear["scale"]
-    scale = f"scale {s:.3g}" if s < 16.0 else f"scale ≥ {s:.3g}"
+    scale = f"scale {s:.3g}" if s < linear.get("scale_max", math.inf) else f"scale ≥ {s:.3g}"
     if linear.get("not_in_box"):
         scale += f"; box without {', '.join(linear['not_in_box'])}"
     if linear["covered"]:

@@ -78,7 +78,7 @@ def plot_point_responses(
     from matplotlib.figure import Figure
 
     fields = list(dict.fromkeys(f for log in calm for f in log.topics.get(TOPIC_REFERENCE, {})))
-    fields = [f for f in fields if f in _LABELS and not f.endswith("_rate")]
+    fields = [f for f in fields if f in _LABELS]
     rows = max(len(fields), len(_GUST_SIGNALS), 1)
     fig = Figure(figsize=(8.0, 1.55 * rows + 0.7), dpi=72)
     axes = fig.subplots(rows, 2, sharex="col", squeeze=False)

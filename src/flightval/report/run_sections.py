@@ -26,17 +26,23 @@ def point_simulations(result: RunResult, label: str, sims: list) -> ReportSectio
             if s.command_response and s.command_response.get("log")
         )
     )
-    gusty = [read_log(s.log_path) for s in sims if s.log_path and Path(s.log_path).exists()]
-    calm = [read_log(p) for p in calm_paths if Path(p).exists()]
+    calm_paths = [p for p in calm_paths if Path(p).exists()]
+    gusty_paths = [s.log_path for s in sims if s.log_path and Path(s.log_path).exists()]
+    gusty = [read_log(p) for p in gusty_paths]
+    calm = [read_log(p) for p in calm_paths]
     models = ", ".join(dict.fromkeys(s.model for s in sims))
-    fig = plot_point_responses(
-        calm,
-        gusty,
-        predicted_rms_by_model(sims),
-        result.run_dir / "figures" / f"responses_{point_anchor(label)}.png",
-        f"{label}: nonlinear runs ({models}) and linear predictions",
-    )
-    links = [_log_link(result, s.log_path) for s in sims if s.log_path]
+    figures: tuple[Path, ...] = ()
+    if calm or gusty:  # no logs (e.g. simulation.log = "none"): no empty figure
+        figures = (
+            plot_point_responses(
+                calm,
+                gusty,
+                predicted_rms_by_model(sims),
+                result.run_dir / "figures" / f"responses_{point_anchor(label)}.png",
+                f"{label}: nonlinear runs ({models}) and linear predictions",
+            ),
+        )
+    links = [_log_link(result, p) for p in gusty_paths]
     links += [_log_link(result, p) for p in calm_paths]
     paragraphs = [
         f"{s.model} seed {s.seed}: linear predicted RMS "
@@ -45,15 +51,18 @@ def point_simulations(result: RunResult, label: str, sims: list) -> ReportSectio
         for s in sims
         if s.linear_rms and "predicted_rms" in s.linear_rms
     ]
+    intro = (
+        "Left: calm-air command response of each model (solid) and its linear prediction "
+        "(dotted). Right: the gusty runs over the linear prediction ± the predicted gust "
+        "RMS. MCAP logs (open in Foxglove; `flightval replay` overlays them in full):"
+        if figures
+        else "No MCAP log of these runs was found (none is written with "
+        'simulation.log = "none"), so there is no response figure.'
+    )
     return ReportSection(
         f"Nonlinear simulation ({models})",
-        (
-            "Left: calm-air command response of each model (solid) and its linear prediction "
-            "(dotted). Right: the gusty runs over the linear prediction ± the predicted gust "
-            "RMS. MCAP logs (open in Foxglove; `flightval replay` overlays them in full):",
-            *paragraphs,
-        ),
-        figures=(fig,),
+        (intro, *paragraphs),
+        figures=figures,
         links=tuple(links),
         collapsible=True,
     )

@@ -387,24 +387,25 @@ def monte_carlo_table(mc: dict) -> ReportTable | None:
     rows: list[tuple[Any, ...]] = []
     for g in groups:
         rows.append(
-            (g["point"], g["model"], "departure", None, None, None, None,
+            (g["point"], g["model"], "departure", None, None, None, None, None,
              g["p_departure"], _interval(g["departure_ci95"]), g["n_ok"])
         )  # fmt: skip
         for name, m in g["metrics"].items():
             for lim in m.get("limits", ()):
                 rows.append(
-                    (g["point"], g["model"], name, f"{lim['op']} {lim['value']:.4g} {lim['unit']}",
+                    (g["point"], g["model"], name, m.get("unit"), f"{lim['op']} {lim['value']:.4g}",
                      m["p50"], m["p95"], m["p99"], lim["p_exceed"], _interval(lim["ci95"]),
                      lim["n"])
                 )  # fmt: skip
     if not rows:
         return None
     return ReportTable(
-        ("point", "model", "metric", "limit", "p50", "p95", "p99", "P(exceed)", "95 % CI", "n"),
+        ("point", "model", "metric", "unit", "limit", "p50", "p95", "p99", "P(exceed) [-]",
+         "95 % CI [-]", "n"),
         tuple(rows),
         caption="Monte Carlo: percentiles (numpy linear) and probability of exceeding each "
         "limit (exact Clopper-Pearson 95 % interval); every run in the records file",
-    )
+    )  # fmt: skip
 
 
 def robustness_table(mc: dict) -> ReportTable | None:
@@ -437,8 +438,8 @@ def robustness_table(mc: dict) -> ReportTable | None:
         return None
     names = ", ".join(rob.get("dispersions", ()))
     return ReportTable(
-        ("point", "design", "model", "bound (1st order / exact)", "covered scale",
-         "runs beyond a limit", "P", "95 % CI", "worst run", "agreement"),
+        ("point", "design", "model", "bound (1st order / exact)", "covered scale [-]",
+         "runs beyond a limit", "P [-]", "95 % CI [-]", "worst run", "agreement"),
         tuple(rows),
         caption=f"Linear parameter box vs nonlinear Monte Carlo over the same dispersions "
         f"({names}; Gaussian box {rob.get('coverage_sigma', 3.0):g} σ): a run counts when it "

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 import scipy.optimize
@@ -68,16 +68,20 @@ DISK_SOURCE = (
 )
 
 
-# --------------------------------------------------------------------------------------------
-# Disk margins: full-complex and loop-independent (diagonal μ)
-# --------------------------------------------------------------------------------------------
-
-
-def disk_alpha_gain_db(alpha: float) -> float:
-    """Upper gain of the symmetric disk, 20 log10((2 + α)/(2 - α)) [dB] (inf for α ≥ 2)."""
-    if not alpha > 0:
-        return 0.0
-    return math.inf if alpha >= 2 else 20 * math.log10((2 + alpha) / (2 - alpha))
+@overload
+def disk_alpha_gain_db(alpha: float) -> float: ...
+@overload
+def disk_alpha_gain_db(alpha: np.ndarray) -> np.ndarray: ...
+def disk_alpha_gain_db(alpha: float | np.ndarray) -> float | np.ndarray:
+    """Upper gain of the symmetric disk, 20 log10((2 + α)/(2 - α)) [dB] (inf for α ≥ 2, 0 for
+    α ≤ 0 or NaN); elementwise for an array."""
+    a = np.asarray(alpha, float)
+    ok = (a > 0) & (a < 2)  # NaN compares False
+    inside = np.where(ok, a, 1.0)
+    db = np.where(
+        ok, 20.0 * np.log10((2.0 + inside) / (2.0 - inside)), np.where(a >= 2, np.inf, 0.0)
+    )
+    return float(db) if db.ndim == 0 else db
 
 
 def disk_alpha_phase_deg(alpha: float) -> float:
@@ -333,12 +337,15 @@ class DiskMarginCurve:
     loop_independent_alpha : α(ω) ≥ 1/min(σ̄(M), σ̄(D M D⁻¹)) with M = S(jω) - I/2 and D the
         Perron scaling: a guaranteed lower bound of the loop-independent disk margin at each
         frequency [absolute]; its minimum over ω is never above the judged μ-based margin
+    closed_loop_stable : when False (the nominal loop is already unstable) both α are 0 at
+        every frequency, as in :func:`multiloop_disk_margin_from_loop`
     """
 
     at: str
     omega_rps: np.ndarray
     full_complex_alpha: np.ndarray
     loop_independent_alpha: np.ndarray
+    closed_loop_stable: bool = True
 
 
 def disk_margin_curve(
@@ -360,12 +367,17 @@ def disk_margin_curve(
     The margin judged at a frequency is the α of the smallest disk perturbation that puts a
     closed-loop pole at jω: 1/σ̄(S - I/2) when one full complex block couples all channels,
     1/μ(S - I/2) for independent channels (Seiler, Packard & Gahinet 2020, eq. 12). The
-    curves use the cheap scaled upper bound of μ, so they never overstate the margin.
+    curves use the cheap scaled upper bound of μ, so they never overstate the margin. An
+    unstable nominal closed loop (the test of :func:`multiloop_disk_margin_from_loop`) has
+    α = 0 at every frequency and ``closed_loop_stable`` False.
     """
     loops = loop_systems(G, K, at)
     sys = _as_control_ss(loops.L)
     k = sys.noutputs
     w = margin_frequency_grid(sys, omega_rps)
+    if not disk_margin_from_loop(sys, 0.0, str(at)).closed_loop_stable:
+        zero = np.zeros(np.size(w))
+        return DiskMarginCurve(str(at), np.asarray(w, float), zero, zero.copy(), False)
     m = freqresp(as_state_space_data(loops.S), w) - 0.5 * np.eye(k)
     with np.errstate(divide="ignore"):
         full = 1.0 / singular_values(m)[:, 0]

@@ -188,6 +188,7 @@ def plot_disk_margins(
     band below the required disk (MIL-F-9490D ±6 dB as α = 2/3 by default, the scenario's
     ``disk_margin_alpha``) is shaded;
     a curve entering it at some ω means a perturbation of that size destabilises the loop there.
+    A curve of an unstable nominal closed loop lies at 0 dB, "closed loop unstable" in its label.
 
     Parameters
     ----------
@@ -200,10 +201,6 @@ def plot_disk_margins(
 
     from flightval.requirements.disk_margins import disk_alpha_gain_db, disk_alpha_phase_deg
 
-    def gain_db(alpha: np.ndarray) -> np.ndarray:
-        a = np.clip(np.asarray(alpha, float), 0.0, 1.999)
-        return 20.0 * np.log10((2.0 + a) / (2.0 - a))
-
     fig = Figure(figsize=(7.0, 2.9), dpi=72)
     ax = fig.add_subplot(1, 1, 1)
     req_db = disk_alpha_gain_db(alpha_required)
@@ -212,10 +209,11 @@ def plot_disk_margins(
     for k, (label, c) in enumerate(curves.items()):
         colour = colours.get(c.at, "#2e7d32")
         first = k < 2  # the first model's curves solid, with their full-complex companions
-        li = gain_db(c.loop_independent_alpha)
-        ax.semilogx(c.omega_rps, li, "-" if first else "--", color=colour, lw=1.4, label=label)
+        shown = label if c.closed_loop_stable else f"{label} (closed loop unstable)"
+        li = disk_alpha_gain_db(np.asarray(c.loop_independent_alpha, float))
+        ax.semilogx(c.omega_rps, li, "-" if first else "--", color=colour, lw=1.4, label=shown)
         if first:
-            fc = gain_db(c.full_complex_alpha)
+            fc = disk_alpha_gain_db(np.asarray(c.full_complex_alpha, float))
             ax.semilogx(c.omega_rps, fc, ":", color=colour, lw=0.9, label=f"{label} (full)")
         lo = min(lo, float(np.nanmin(li)))
     top = max(3.0 * req_db, 20.0)

@@ -1,4 +1,4 @@
-"""From the nodes and pair checks of :func:`flightval.schedule.refine.refine_grid` to a
+"""From the nodes and pair checks of :func:`flightval.schedule.refine.refine_steps` to a
 :class:`~flightval.schedule.records.ScheduleResult`: the gain table, the node and pair records,
 the verdict and, when asked, the files of :mod:`flightval.schedule.plots`."""
 

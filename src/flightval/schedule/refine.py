@@ -2,14 +2,13 @@
 
 Each round designs the nodes of the grid not designed yet (one task per VT column,
 warm-started along it), checks each node against JSBSim when asked, and each adjacent pair as
-soon as its nodes are designed (:func:`round_tasks`). Where a pair fails, the midpoint of
+soon as its nodes are designed (:func:`round_steps`). Where a pair fails, the midpoint of
 that axis is added to the grid while the new spacing stays at least the minimum
-(:func:`midpoint_insertions`); :func:`refine_grid` repeats until every pair passes, refinement
+(:func:`midpoint_insertions`); :func:`refine_steps` repeats until every pair passes, refinement
 is off, the round limit is reached or no midpoint can be added.
 
-Both are written as step generators (:func:`round_steps`, :func:`refine_steps`) that yield the
-futures they wait on; :func:`drive_all` drives several schedules from one thread through one
-executor, and :func:`round_tasks` / :func:`refine_grid` drive one.
+Both are step generators that yield the futures they wait on: :func:`drive_all` drives several
+schedules from one thread through one executor, :func:`run_steps` one.
 """
 
 from __future__ import annotations
@@ -36,10 +35,8 @@ __all__ = [
     "midpoint_insertions",
     "nearest_trim",
     "pair_passed",
-    "refine_grid",
     "refine_steps",
     "round_steps",
-    "round_tasks",
     "run_steps",
 ]
 
@@ -67,7 +64,7 @@ class GridState:
 
 @dataclass(frozen=True)
 class Refined:
-    """The outcome of :func:`refine_grid`.
+    """The outcome of :func:`refine_steps`.
 
     Attributes
     ----------
@@ -209,22 +206,6 @@ def drive_all(all_steps: list[Steps]) -> list[Any]:
     return out
 
 
-def round_tasks(
-    pool: Any,
-    s: ScheduleSettings,
-    vts: list[float],
-    alts: list[float],
-    st: GridState,
-    rounds: int,
-    say: Callable[[str], None],
-    lins: Mapping[Node, Any] | None = None,
-) -> None:
-    """Design the nodes of the grid not designed yet (one task per VT column, warm-started along
-    it); check each node against JSBSim (when asked) and each adjacent pair as soon as its nodes
-    are designed. Tasks depend only on the grid and earlier results, never on their order."""
-    run_steps(round_steps(pool, s, vts, alts, st, rounds, say, lins))
-
-
 def round_steps(
     pool: Any,
     s: ScheduleSettings,
@@ -235,8 +216,11 @@ def round_steps(
     say: Callable[[str], None],
     lins: Mapping[Node, Any] | None = None,
 ) -> Steps:
-    """:func:`round_tasks` as a step generator: yields the futures it waits on (for
-    :func:`drive_all`)."""
+    """One round as a step generator (yields the futures it waits on, for :func:`drive_all`):
+    design the nodes of the grid not designed yet (one task per VT column, warm-started along
+    it); check each node against JSBSim (when asked) and each adjacent pair as soon as its
+    nodes are designed. Tasks depend only on the grid and earlier results, never on their
+    order."""
     base = base_spec(s)
     omega = np.asarray(s.omega_rps, float)
     adjacent = adjacent_pairs(vts, alts)
@@ -303,19 +287,6 @@ def round_steps(
         say(f"round {rounds}: checked {counts['pair']} neighbour pairs")
 
 
-def refine_grid(
-    s: ScheduleSettings,
-    pool: Any,
-    say: Callable[[str], None],
-    known: Mapping[Node, NodeResult] | None = None,
-    lins: Mapping[Node, Any] | None = None,
-) -> Refined:
-    """Run rounds of :func:`round_tasks` and midpoint refinement (module docstring); the
-    parameters are those of :func:`refine_steps`."""
-    result: Refined = run_steps(refine_steps(s, pool, say, known, lins))
-    return result
-
-
 def refine_steps(
     s: ScheduleSettings,
     pool: Any,
@@ -323,8 +294,9 @@ def refine_steps(
     known: Mapping[Node, NodeResult] | None = None,
     lins: Mapping[Node, Any] | None = None,
 ) -> Steps:
-    """:func:`refine_grid` as a step generator (for :func:`drive_all`): yields the futures it
-    waits on, returns the :class:`Refined` outcome.
+    """Rounds of :func:`round_steps` and midpoint refinement (module docstring) as a step
+    generator (for :func:`drive_all`): yields the futures it waits on, returns the
+    :class:`Refined` outcome.
 
     Parameters
     ----------

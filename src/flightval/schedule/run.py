@@ -42,7 +42,7 @@ from flightval.schedule.assemble import assemble
 from flightval.schedule.executor import Serial, make_executor, schedule_executor
 from flightval.schedule.points import NodeResult
 from flightval.schedule.records import PairCheck, PointDesign, ScheduleResult
-from flightval.schedule.refine import Refined, drive_all, refine_steps
+from flightval.schedule.refine import Refined, drive_all, refine_steps, run_steps
 from flightval.schedule.settings import (
     ScheduleSettings,
     default_omega,
@@ -163,7 +163,7 @@ def run_schedules(
     if executor is None:  # in this process, one schedule after the other, one BLAS thread
         with blas_threads(1):  # as in a worker process: the same results wherever tasks run
             refined: list[Refined] = [
-                drive_all([refine_steps(s, pool, said(s), nodes[k], lins[k])])[0]
+                run_steps(refine_steps(s, pool, said(s), nodes[k], lins[k]))
                 for k, s in enumerate(settings)
             ]
     else:

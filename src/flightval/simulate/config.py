@@ -301,3 +301,12 @@ def with_simulation_parameters(cfg: SimConfig, values: Mapping[str, float]) -> S
     if "sensor_noise" in values:
         s = replace(s, noise_scale=s.noise_scale * float(values["sensor_noise"]))
     return replace(cfg, actuators=a, sensors=s)
+
+
+def with_delay_capacity(cfg: SimConfig, extra_delay_s: float) -> SimConfig:
+    """``cfg`` with ``ActuatorSpec.max_delay_s`` [s] raised to the longest delay a dispersed
+    ``actuator_delay_s`` of at most ``extra_delay_s`` [s] makes (``delay_s`` + it), set once,
+    so that one compiled loop flies every sample or evaluation of a sweep or search."""
+    a = cfg.actuators
+    need = max(0.0, a.delay_s + float(extra_delay_s), a.max_delay_s or 0.0)
+    return replace(cfg, actuators=replace(a, max_delay_s=need))

@@ -146,9 +146,9 @@ def sampled_loop(
         linearisation has the translational channels only, as its runs receive)
     signals : states or outputs the loop outputs beside the measurements
     """
-    lateral = bool(LATERAL_SIGNALS & set(controller.measurements + controller.commands))
+    lateral = _is_lateral(controller)
     if states is None:
-        states = LONGITUDINAL_CHECK_STATES + (LATERAL_CHECK_STATES if lateral else ())
+        states = _kept_states(controller)
     if gust_channels is None:
         wanted = lin.wind_inputs if lateral else LONGITUDINAL_GUSTS
         gust_channels = tuple(g for g in wanted if g in lin.wind_inputs)
@@ -307,5 +307,9 @@ def linear_command_response(
 
 def _kept_states(controller: LinearController) -> tuple[str, ...]:
     """The plant states :func:`sampled_loop` keeps by default for ``controller``."""
-    lateral = bool(LATERAL_SIGNALS & set(controller.measurements + controller.commands))
-    return LONGITUDINAL_CHECK_STATES + (LATERAL_CHECK_STATES if lateral else ())
+    return LONGITUDINAL_CHECK_STATES + (LATERAL_CHECK_STATES if _is_lateral(controller) else ())
+
+
+def _is_lateral(controller: LinearController) -> bool:
+    """Whether ``controller`` measures or commands a lateral-directional signal."""
+    return bool(LATERAL_SIGNALS & set(controller.measurements + controller.commands))

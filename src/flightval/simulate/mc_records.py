@@ -25,7 +25,7 @@ from flightval.models.protocol import AircraftModel
 from flightval.schedule.flown import ControllerSchedule
 from flightval.serialize import to_jsonable
 from flightval.simulate.commands import Command
-from flightval.simulate.config import SimConfig
+from flightval.simulate.config import SimConfig, with_delay_capacity
 from flightval.simulate.mc_statistics import MonteCarloStatistics
 from flightval.trim import FlightCondition, TrimResult
 from flightval.turbulence import DrydenParameters, child_seed
@@ -365,14 +365,8 @@ def sweep_config(
     """The settings of a dispersed sweep: ``ActuatorSpec.max_delay_s`` [s] at the longest
     delay of the ``actuator_delay_s`` box (``delay_s`` + its upper bound), set once, so that
     one compiled loop flies every sample; ``cfg`` unchanged without a delay dispersion."""
-    from dataclasses import replace
-
     top = [d.value_bounds(coverage_sigma)[1] for d in dispersions if d.name == "actuator_delay_s"]
-    if not top:
-        return cfg
-    a = cfg.actuators
-    need = max(0.0, a.delay_s + top[0], a.max_delay_s or 0.0)
-    return replace(cfg, actuators=replace(a, max_delay_s=need))
+    return with_delay_capacity(cfg, top[0]) if top else cfg
 
 
 def make_cases(

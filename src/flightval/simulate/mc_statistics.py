@@ -31,7 +31,7 @@ from array import array
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Final, Literal, Protocol
 
 import numpy as np
 
@@ -58,7 +58,7 @@ CONFIDENCE: float = 0.95
 #: Percentiles reported per metric [%].
 PERCENTILES: tuple[int, ...] = (5, 50, 95, 99)
 #: How they are computed (``numpy.percentile(..., method=PERCENTILE_METHOD)``).
-PERCENTILE_METHOD: str = "linear"
+PERCENTILE_METHOD: Final = "linear"
 #: Departed and failed runs listed per group (the first by case index; all are counted).
 MAX_LISTED: int = 100
 #: Worst runs kept per limit.
@@ -172,7 +172,8 @@ def summarize(metric: str, values: np.ndarray) -> MetricSummary:
     n = int(x.size)
     if n == 0:
         return MetricSummary(metric, metric_unit(metric), 0, int(v.size), *([None] * 8))
-    p5, p50, p95, p99 = (float(p) for p in np.percentile(x, list(PERCENTILES), method="linear"))
+    pct = np.percentile(x, list(PERCENTILES), method=PERCENTILE_METHOD)
+    p5, p50, p95, p99 = (float(p) for p in pct)
     return MetricSummary(  # histogram and running mean: ``mc_convergence``
         metric,
         metric_unit(metric),
@@ -384,16 +385,10 @@ class StatisticsAccumulator:
         self.max_listed = max_listed
         self.n_worst = n_worst
         self._groups: dict[tuple[str, str], _Group] = {}
-        self._seen = 0
-
-    @property
-    def n_added(self) -> int:
-        return self._seen
 
     def add(self, index: int, record: StatRecord) -> None:
         """Take one record; ``index`` is its case's position in the sweep (the order in which
         the statistics see the values, whatever the order of the calls)."""
-        self._seen += 1
         key = (record.point, record.model)
         g = self._groups.get(key)
         if g is None:

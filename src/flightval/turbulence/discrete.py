@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -59,8 +59,9 @@ class DiscreteGust:
     def __post_init__(self) -> None:
         if not (self.length_ft > 0 and math.isfinite(self.length_ft)):
             raise InputError(f"discrete gust length_ft {self.length_ft!r}: allowed > 0 ft")
-        if self.shape not in ("mil_8785c", "pulse"):
-            raise InputError(f"discrete gust shape {self.shape!r}: allowed mil_8785c, pulse")
+        if self.shape not in get_args(DiscreteGustShape):
+            allowed = ", ".join(get_args(DiscreteGustShape))
+            raise InputError(f"discrete gust shape {self.shape!r}: allowed {allowed}")
 
     def velocity(self, t_s: np.ndarray, vt_fps: float) -> np.ndarray:
         """The gust velocity v(t) [ft/s] along its direction at the times ``t_s`` [s], flown

@@ -15,7 +15,11 @@ from typing import Any, Literal
 
 from flightval.models.parameters import parameter
 
-__all__ = ["Dispersion", "dispersions", "validate_uncertainty"]
+__all__ = ["MIN_MULTIPLIER", "Dispersion", "dispersions", "validate_uncertainty"]
+
+#: Multipliers stay at least this fraction of nominal in a box at scale 1 (checked when the
+#: scenario is read) and in the covered-scale search (``flightval.uncertainty.point``) [-].
+MIN_MULTIPLIER = 0.1
 
 
 @dataclass(frozen=True)
@@ -108,10 +112,12 @@ def validate_uncertainty(sc: Any) -> None:
         span = Dispersion(e.name, e.distribution, e.half_width, e.sigma).box_half_width(
             cfg.coverage_sigma
         )
-        if par.kind == "multiplier" and span >= par.nominal:
+        if par.kind == "multiplier" and span > (1.0 - MIN_MULTIPLIER) * par.nominal:
             raise sc.error(
                 f"{where}.{need}",
-                f"the box {par.nominal:g} ± {span:g} of multiplier {e.name!r} reaches 0 "
-                f"(coverage_sigma = {cfg.coverage_sigma:g})",
-                "a relative spread below 1 (half_width, or coverage_sigma * sigma)",
+                f"the box {par.nominal:g} ± {span:g} of multiplier {e.name!r} comes within "
+                f"{MIN_MULTIPLIER:g} of 0 (coverage_sigma = {cfg.coverage_sigma:g}), where the "
+                "covered-scale search stops below scale 1",
+                f"a relative spread of at most {1.0 - MIN_MULTIPLIER:g} (half_width, or "
+                "coverage_sigma * sigma)",
             )

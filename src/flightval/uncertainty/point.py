@@ -30,14 +30,12 @@ from flightval.models.sensitivity import linear_sensitivities, linearize_at
 from flightval.requirements.verdict import RequirementVerdict, judge
 from flightval.schedule.check import loop_responses, segment_checks
 from flightval.uncertainty.box import SCALE_MAX, SCALE_RTOL, BoxBound, box_bound, with_note
-from flightval.uncertainty.dispersions import Dispersion
+from flightval.uncertainty.dispersions import MIN_MULTIPLIER, Dispersion
 
 __all__ = ["SOURCE", "parameter_box", "parameter_box_verdicts", "point_verdicts"]
 
 #: The source every parameter-box verdict states.
 SOURCE = "robustness to parameter dispersions (σ̄(T)·m < 1, Doyle & Stein 1981)"
-#: Multipliers stay at least this fraction of nominal in the scale search [-].
-MIN_MULTIPLIER = 0.1
 
 
 def _directions(design: Design, lin: Linearization, sens, idx: Sequence[int], g0: LinearSystem):

@@ -22,6 +22,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from flightval.models.parameters import PARAMETER_NAMES, parameter, parameter_vector
+from flightval.turbulence import child_seed
 from flightval.uncertainty.dispersions import Dispersion
 
 __all__ = ["sample_parameters", "split_parameters"]
@@ -30,11 +31,7 @@ __all__ = ["sample_parameters", "split_parameters"]
 def _stream(seed: int | np.random.SeedSequence, name: str) -> np.random.Generator:
     """The generator of parameter ``name`` for ``seed``: the seed's child numbered by the
     parameter's index (computed, not spawned: ``seed`` is not changed)."""
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    child = np.random.SeedSequence(
-        ss.entropy, spawn_key=(*ss.spawn_key, PARAMETER_NAMES.index(name)), pool_size=ss.pool_size
-    )
-    return np.random.default_rng(child)
+    return np.random.default_rng(child_seed(seed, PARAMETER_NAMES.index(name)))
 
 
 def sample_parameters(

@@ -21,7 +21,12 @@ from typing import Any
 import numpy as np
 
 from flightval.models.session import ModelSession
-from flightval.worstcase.problem import FAILED_MARGIN, Evaluation, WorstCaseProblem
+from flightval.worstcase.problem import (
+    FAILED_MARGIN,
+    Evaluation,
+    WorstCaseProblem,
+    finite_margin,
+)
 from flightval.worstcase.space import SearchSpace
 
 __all__ = [
@@ -64,7 +69,7 @@ class Evaluator:
         ev = self.problem.evaluate(x, self.session)
         if self.full:
             return ev
-        return ev.margin if math.isfinite(ev.margin) else FAILED_MARGIN
+        return finite_margin(ev)
 
 
 def _map_chunk(func: Callable[[Any], Any], items: list) -> list:
@@ -242,7 +247,7 @@ def monte_carlo_search(
     ss = np.random.SeedSequence(int(seed), spawn_key=(int(stream),))
     points = space.uniform_samples(int(n), ss)
     evals: list[Evaluation] = mapper(Evaluator(problem, full=True, session=session), points)
-    margins = [e.margin if math.isfinite(e.margin) else FAILED_MARGIN for e in evals]
+    margins = [finite_margin(e) for e in evals]
     k = int(np.argmin(margins)) if margins else 0
     return (
         SearchOutcome(

@@ -119,8 +119,10 @@ def parameter_dimensions(sc: Scenario) -> tuple[Dimension, ...]:
     parameter dispersed by ``[uncertainty]``, over its value box
     (``flightval.uncertainty.dispersions.Dispersion.value_bounds`` at ``coverage_sigma``):
     the CasADi model parameters and the simulation-side ones (``actuator_bandwidth`` [-],
-    ``actuator_delay_s`` [s], ``sensor_bias`` [measurement unit], ``sensor_noise`` [-]),
-    the latter applied through ``with_simulation_parameters`` (``WorstCaseProblem.fly``)."""
+    ``actuator_delay_s`` [s], ``sensor_bias`` [measurement unit]), the latter applied through
+    ``with_simulation_parameters`` (``WorstCaseProblem.fly``). ``sensor_noise`` is not
+    searched: the search flies calm sensors (a deterministic objective), where a noise
+    multiplier changes nothing."""
     unc = getattr(sc.config, "uncertainty", None)
     if unc is None or not getattr(unc, "parameter", ()):
         return ()
@@ -131,7 +133,7 @@ def parameter_dimensions(sc: Scenario) -> tuple[Dimension, ...]:
     for d in dispersions(unc):
         par = parameter(d.name)
         lo, hi = d.value_bounds(unc.coverage_sigma)
-        if par.where in ("casadi", "simulation") and hi > lo:
+        if par.where in ("casadi", "simulation") and hi > lo and d.name != "sensor_noise":
             out.append(Dimension(f"param:{d.name}", lo, hi, par.unit, "parameter"))
     return tuple(out)
 
@@ -139,14 +141,10 @@ def parameter_dimensions(sc: Scenario) -> tuple[Dimension, ...]:
 def _delay_capacity(cfg: Any, dims: Sequence[Dimension]) -> Any:
     """``cfg`` with ``ActuatorSpec.max_delay_s`` [s] at the searched delay's upper bound, so
     that one compiled loop flies every case of the search."""
-    from dataclasses import replace
+    from flightval.simulate.config import with_delay_capacity
 
     top = [d.upper for d in dims if d.name == "param:actuator_delay_s"]
-    if not top:
-        return cfg
-    a = cfg.actuators
-    need = max(0.0, a.delay_s + top[0])
-    return replace(cfg, actuators=replace(a, max_delay_s=max(need, a.max_delay_s or 0.0)))
+    return with_delay_capacity(cfg, top[0]) if top else cfg
 
 
 def search_space(sc: Scenario) -> SearchSpace:
